@@ -1,0 +1,54 @@
+cmake_minimum_required(VERSION 3.20)
+project(mimic VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+
+option(MIMIC_BUILD_TESTS "Build the GoogleTest suite and register the Python checks" ON)
+option(MIMIC_ENABLE_SANITIZERS "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
+find_package(Ceres REQUIRED)
+find_package(assimp REQUIRED)
+find_package(Threads REQUIRED)
+
+# The interpreter that sees Debian's python3-numpy and python3-matplotlib.
+set(MIMIC_PYTHON /usr/bin/python3 CACHE FILEPATH "Python interpreter for the analysis suite")
+
+add_library(mimic_warnings INTERFACE)
+target_compile_options(mimic_warnings INTERFACE -Wall -Wextra -Wpedantic)
+if(MIMIC_ENABLE_SANITIZERS)
+  target_compile_options(mimic_warnings INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer)
+  target_link_options(mimic_warnings INTERFACE -fsanitize=address,undefined)
+endif()
+
+add_library(mimic
+  src/camera.cc
+  src/geometry.cc
+  src/mesh.cc
+  src/model.cc
+  src/render.cc
+  src/synthetic.cc
+  src/yaml_io.cc
+)
+add_library(mimic::mimic ALIAS mimic)
+target_include_directories(mimic PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+target_link_libraries(mimic
+  PUBLIC Eigen3::Eigen opencv_core
+  PRIVATE opencv_imgproc opencv_imgcodecs assimp::assimp Threads::Threads mimic_warnings)
+
+add_subdirectory(apps)
+
+if(MIMIC_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+  add_subdirectory(python)
+endif()

@@ -101,8 +101,10 @@ cv::FileStorage OpenForRead(const std::string& path) {
   try {
     storage.open(path, cv::FileStorage::READ | cv::FileStorage::FORMAT_YAML);
   } catch (const cv::Exception& e) {
-    // OpenCV's message spans lines; keep its last useful part on one line.
-    std::string what = e.err.empty() ? std::string("parse error") : e.err;
+    // OpenCV 4.6 puts the parser's text ("file(20): Incorrect indentation")
+    // in `func` and the function's name in `err`; keep both, on one line.
+    std::string what = e.func.empty() ? e.err : e.func + " in " + e.err;
+    if (what.empty()) what = "parse error";
     for (char& c : what) {
       if (c == '\n') c = ' ';
     }

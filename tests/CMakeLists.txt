@@ -1,0 +1,22 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# Paths tests read, as compile definitions: never relative to the working directory.
+set(MIMIC_TEST_DEFINITIONS
+  MIMIC_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
+  MIMIC_ASSIMP_MODELS_DIR="/usr/share/assimp/models"
+  MIMIC_TEST_TMP_DIR="${CMAKE_CURRENT_BINARY_DIR}/tmp")
+
+function(mimic_add_test name)
+  add_executable(${name} ${name}.cc)
+  target_link_libraries(${name} PRIVATE mimic::mimic mimic_warnings GTest::gtest_main ${ARGN})
+  target_compile_definitions(${name} PRIVATE ${MIMIC_TEST_DEFINITIONS})
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60)
+endfunction()
+
+mimic_add_test(test_geometry Ceres::ceres)
+mimic_add_test(test_camera opencv_calib3d)
+mimic_add_test(test_mesh)
+mimic_add_test(test_model)
+mimic_add_test(test_render opencv_imgproc)
+mimic_add_test(test_synthetic opencv_imgcodecs)

@@ -1,0 +1,44 @@
+# Python checks of what mimic writes: the CSV schemas, the mimic-synth
+# command line, and the benchmark sequences themselves. Everything runs under
+# ${MIMIC_PYTHON} (Debian's interpreter, the one that sees python3-numpy).
+# Paths are passed as arguments, never taken from the working directory.
+
+set(MIMIC_PY_DIR ${CMAKE_CURRENT_SOURCE_DIR})
+set(MIMIC_DATA_DIR ${PROJECT_SOURCE_DIR}/data)
+# Later issues (tracking tests) reuse these folders through the fixtures below.
+set(MIMIC_SEQUENCE_DIR ${CMAKE_BINARY_DIR}/sequences)
+
+add_test(NAME python.mimic_csv
+  COMMAND ${MIMIC_PYTHON} ${MIMIC_PY_DIR}/test_mimic_csv.py
+          --tmp ${CMAKE_CURRENT_BINARY_DIR}/tmp/mimic_csv)
+set_tests_properties(python.mimic_csv PROPERTIES TIMEOUT 60 LABELS python)
+
+add_test(NAME synth.cli
+  COMMAND ${MIMIC_PYTHON} ${MIMIC_PY_DIR}/test_synth_cli.py
+          --synth $<TARGET_FILE:mimic-synth>
+          --data ${MIMIC_DATA_DIR}
+          --tmp ${CMAKE_CURRENT_BINARY_DIR}/tmp/synth_cli)
+set_tests_properties(synth.cli PROPERTIES TIMEOUT 300 LABELS "python;synth")
+
+# mimic_add_sequence(NAME FRAMES [check_sequence.py options...]):
+# synth.NAME.generate renders data/scenarios/NAME.yaml into
+# ${MIMIC_SEQUENCE_DIR}/NAME as fixture NAME_sequence; synth.NAME.check
+# validates the folder (frame count as the scenario states it, plus ARGN).
+function(mimic_add_sequence name frames)
+  set(dir ${MIMIC_SEQUENCE_DIR}/${name})
+  add_test(NAME synth.${name}.generate
+    COMMAND $<TARGET_FILE:mimic-synth> ${MIMIC_DATA_DIR}/scenarios/${name}.yaml -o ${dir})
+  set_tests_properties(synth.${name}.generate PROPERTIES
+    FIXTURES_SETUP ${name}_sequence TIMEOUT 180 LABELS synth)
+  add_test(NAME synth.${name}.check
+    COMMAND ${MIMIC_PYTHON} ${MIMIC_PY_DIR}/check_sequence.py ${dir}
+            --expect-frames ${frames} ${ARGN})
+  set_tests_properties(synth.${name}.check PROPERTIES
+    FIXTURES_REQUIRED ${name}_sequence TIMEOUT 120 LABELS "python;synth")
+endfunction()
+
+# The seed's benchmark: its stated frame-to-frame maxima (cm, px) per joint.
+mimic_add_sequence(seed_arm 400
+  --expect-max shoulder=0.5,2.22 elbow=1.15,4.95 wrist=1.89,9.15 --tolerance 0.10)
+mimic_add_sequence(wave_noisy 300)
+mimic_add_sequence(reach_hand 300)

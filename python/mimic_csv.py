@@ -1,0 +1,249 @@
+#!/usr/bin/python3
+"""The CSV files mimic writes, defined once for Python (design.md section 3).
+
+Every file is a header row, then one row per frame (and per joint or link).
+The readers check the header against the schema and every value, so an
+analysis never runs silently on a shifted column, a NaN or a shuffled file.
+Errors are CsvError, whose message is one line naming the file, the line and
+the column.
+
+Run directly to validate files: mimic_csv.py ground_truth/*.csv
+"""
+
+import argparse
+import csv
+import math
+import os
+import sys
+from typing import Dict, List, NamedTuple, Optional, Tuple
+
+import numpy as np
+
+
+class CsvError(ValueError):
+    """A malformed CSV file. str(error) is one line: FILE: [line N: ][column C: ]what."""
+
+
+class Schema(NamedTuple):
+    name: str  # the file's usual name: messages, and picking a schema by file name
+    columns: Tuple[str, ...]  # required leading columns, in this order
+    key: Optional[str]  # column naming what a row is about (joint, link); None: one row per frame
+    text: Tuple[str, ...] = ()  # columns kept as strings besides frame and key
+    extra: bool = False  # whether further (numeric) columns may follow the required ones
+
+    def is_numeric(self, column: str) -> bool:
+        return column != "frame" and column != self.key and column not in self.text
+
+
+# Positions in metres in the camera frame; more columns (image u,v in pixels,
+# ...) may follow, as the contract allows.
+JOINTS = Schema("joints.csv", ("frame", "joint", "x", "y", "z"), key="joint", extra=True)
+# cam_from_link: translation (m) and rotation vector (rad).
+POSES = Schema("poses.csv", ("frame", "link", "tx", "ty", "tz", "rx", "ry", "rz"), key="link")
+# Each link's motion from frame k-1 to k (zero at frame 0): dT (m), dR (rad).
+MOTION = Schema("motion.csv", ("frame", "link", "dtx", "dty", "dtz", "drx", "dry", "drz"),
+                key="link")
+# stats.csv (ms per frame, iterations, point count, residual, status) joins
+# here when the tracker writes it; a status column would go in `text`.
+SCHEMAS = {s.name: s for s in (JOINTS, POSES, MOTION)}
+
+
+class Table:
+    """A validated CSV file, column-wise.
+
+    frames: int array, one per row; keys: list of str, one per row (empty
+    strings when the schema has no key); numeric: column -> float array;
+    text: column -> list of str.
+    """
+
+    def __init__(self, path: str, schema: Schema, header: List[str]):
+        self.path = path
+        self.schema = schema
+        self.header = header
+        self.frames = np.zeros(0, dtype=np.int64)
+        self.keys: List[str] = []
+        self.numeric: Dict[str, np.ndarray] = {}
+        self.text: Dict[str, List[str]] = {}
+
+    def __len__(self) -> int:
+        return len(self.frames)
+
+    def __getitem__(self, column: str):
+        if column == "frame":
+            return self.frames
+        if column == self.schema.key:
+            return self.keys
+        if column in self.numeric:
+            return self.numeric[column]
+        return self.text[column]
+
+    def key_names(self) -> List[str]:
+        """Distinct keys in order of first appearance."""
+        return list(dict.fromkeys(self.keys))
+
+
+def _check_header(path: str, header: List[str], schema: Schema) -> None:
+    for i, column in enumerate(schema.columns):
+        if i >= len(header):
+            raise CsvError(f"{path}: header: missing column '{column}' "
+                           f"(expected {','.join(schema.columns)} first)")
+        if header[i] != column:
+            raise CsvError(f"{path}: header: column {i + 1} is '{header[i]}', expected '{column}' "
+                           f"(expected {','.join(schema.columns)} first)")
+    if len(header) > len(schema.columns) and not schema.extra:
+        raise CsvError(f"{path}: header: unexpected column '{header[len(schema.columns)]}' "
+                       f"(expected exactly {','.join(schema.columns)})")
+    seen = set()
+    for column in header:
+        if not column:
+            raise CsvError(f"{path}: header: empty column name")
+        if column in seen:
+            raise CsvError(f"{path}: header: column '{column}' appears twice")
+        seen.add(column)
+
+
+def read_csv(path: str, schema: Schema) -> Table:
+    """Reads and validates one file against `schema`. Raises CsvError, or OSError
+    when the file cannot be opened."""
+    with open(path, newline="", encoding="utf-8") as stream:
+        reader = csv.reader(stream)
+        header = None
+        for row in reader:
+            if any(field.strip() for field in row):
+                header = [field.strip() for field in row]
+                break
+        if header is None:
+            raise CsvError(f"{path}: empty file (no header row)")
+        _check_header(path, header, schema)
+        table = Table(path, schema, header)
+
+        numeric_columns = [c for c in header if schema.is_numeric(c)]
+        frames: List[int] = []
+        numeric: Dict[str, List[float]] = {c: [] for c in numeric_columns}
+        text: Dict[str, List[str]] = {c: [] for c in header if c in schema.text}
+        keys_in_frame = set()
+        for row in reader:
+            line = reader.line_num
+            if not any(field.strip() for field in row):
+                continue  # a trailing blank line is not a row
+            if len(row) != len(header):
+                raise CsvError(f"{path}: line {line}: {len(row)} fields, "
+                               f"the header has {len(header)}")
+            fields = dict(zip(header, (field.strip() for field in row)))
+            try:
+                frame = int(fields["frame"])
+            except ValueError:
+                raise CsvError(f"{path}: line {line}: column 'frame': "
+                               f"'{fields['frame']}' is not an integer") from None
+            if frame < 0:
+                raise CsvError(f"{path}: line {line}: column 'frame': {frame} is negative")
+            # Files are written frame by frame; anything else is a broken writer.
+            if frames and frame < frames[-1]:
+                raise CsvError(f"{path}: line {line}: column 'frame': frames not increasing "
+                               f"({frame} after {frames[-1]})")
+            if not frames or frame != frames[-1]:
+                keys_in_frame = set()
+            elif schema.key is None:
+                raise CsvError(f"{path}: line {line}: column 'frame': frame {frame} repeated")
+            if schema.key is not None:
+                key = fields[schema.key]
+                if not key:
+                    raise CsvError(f"{path}: line {line}: column '{schema.key}': empty")
+                if key in keys_in_frame:
+                    raise CsvError(f"{path}: line {line}: column '{schema.key}': "
+                                   f"'{key}' twice in frame {frame}")
+                keys_in_frame.add(key)
+                table.keys.append(key)
+            else:
+                table.keys.append("")
+            for column in numeric_columns:
+                try:
+                    value = float(fields[column])
+                except ValueError:
+                    raise CsvError(f"{path}: line {line}: column '{column}': "
+                                   f"'{fields[column]}' is not a number") from None
+                if not math.isfinite(value):
+                    raise CsvError(f"{path}: line {line}: column '{column}': "
+                                   f"'{fields[column]}' is not finite")
+                numeric[column].append(value)
+            for column in text:
+                text[column].append(fields[column])
+            frames.append(frame)
+
+    table.frames = np.array(frames, dtype=np.int64)
+    table.numeric = {c: np.array(v, dtype=np.float64) for c, v in numeric.items()}
+    table.text = text
+    return table
+
+
+class JointTrack(NamedTuple):
+    """joints.csv as tracks: frames (F,) ints; positions: joint -> (F, 3) metres;
+    columns: joint -> {extra column -> (F,)} (e.g. u, v in pixels)."""
+    frames: np.ndarray
+    positions: Dict[str, np.ndarray]
+    columns: Dict[str, Dict[str, np.ndarray]]
+
+
+def per_key_rows(table: Table) -> Tuple[np.ndarray, Dict[str, np.ndarray]]:
+    """Distinct frames, and for each key the row indices of its frames in order.
+    Raises CsvError unless every key has a row in every frame."""
+    frames = np.unique(table.frames)
+    keys = np.array(table.keys, dtype=object)
+    rows: Dict[str, np.ndarray] = {}
+    for key in table.key_names():
+        index = np.flatnonzero(keys == key)
+        if len(index) != len(frames):
+            missing = np.setdiff1d(frames, table.frames[index])
+            raise CsvError(f"{table.path}: column '{table.schema.key}': '{key}' has no row "
+                           f"in frame {int(missing[0])} ({len(missing)} frames without it)")
+        rows[key] = index  # rows are in frame order, checked by read_csv
+    return frames, rows
+
+
+def read_joints(path: str) -> JointTrack:
+    """Reads joints.csv into one track per joint (see JointTrack)."""
+    table = read_csv(path, JOINTS)
+    if len(table) == 0:
+        raise CsvError(f"{path}: no rows after the header")
+    frames, rows = per_key_rows(table)
+    xyz = np.column_stack([table.numeric[c] for c in ("x", "y", "z")])
+    extra = [c for c in table.header[len(JOINTS.columns):]]
+    positions = {joint: xyz[index] for joint, index in rows.items()}
+    columns = {joint: {c: table.numeric[c][index] for c in extra} for joint, index in rows.items()}
+    return JointTrack(frames, positions, columns)
+
+
+def schema_for(path: str) -> Schema:
+    """The schema of a file by its name (joints.csv, poses.csv, motion.csv)."""
+    name = os.path.basename(path)
+    if name not in SCHEMAS:
+        raise CsvError(f"{path}: unknown CSV file name (known: {', '.join(SCHEMAS)})")
+    return SCHEMAS[name]
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(
+        description="Validate mimic CSV files (joints.csv, poses.csv, motion.csv) against their "
+                    "schemas: header, finite numbers, frames in order, one row per frame and key.")
+    parser.add_argument("files", nargs="+", metavar="FILE")
+    parser.add_argument("--schema", choices=sorted(SCHEMAS),
+                        help="schema to use (default: from each file's name)")
+    args = parser.parse_args(argv)
+    failed = False
+    for path in args.files:
+        try:
+            schema = SCHEMAS[args.schema] if args.schema else schema_for(path)
+            table = read_csv(path, schema)
+            if schema.key is not None and len(table):
+                frames, rows = per_key_rows(table)
+                print(f"{path}: ok, {len(frames)} frames x {len(rows)} {schema.key}s")
+            else:
+                print(f"{path}: ok, {len(table)} rows")
+        except (CsvError, OSError) as error:
+            print(f"mimic_csv: error: {error}", file=sys.stderr)
+            failed = True
+    return 1 if failed else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -42,3 +42,9 @@ mimic_add_sequence(seed_arm 400
   --expect-max shoulder=0.5,2.22 elbow=1.15,4.95 wrist=1.89,9.15 --tolerance 0.10)
 mimic_add_sequence(wave_noisy 300)
 mimic_add_sequence(reach_hand 300)
+
+# evaluate.py (tracker output against ground truth) on a hand-made fixture.
+add_test(NAME python.evaluate
+  COMMAND ${MIMIC_PYTHON} ${MIMIC_PY_DIR}/test_evaluate.py
+          --tmp ${CMAKE_CURRENT_BINARY_DIR}/tmp/evaluate)
+set_tests_properties(python.evaluate PROPERTIES TIMEOUT 60 LABELS python)

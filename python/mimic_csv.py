@@ -43,9 +43,14 @@ POSES = Schema("poses.csv", ("frame", "link", "tx", "ty", "tz", "rx", "ry", "rz"
 # Each link's motion from frame k-1 to k (zero at frame 0): dT (m), dR (rad).
 MOTION = Schema("motion.csv", ("frame", "link", "dtx", "dty", "dtz", "drx", "dry", "drz"),
                 key="link")
-# stats.csv (ms per frame, iterations, point count, residual, status) joins
-# here when the tracker writes it; a status column would go in `text`.
-SCHEMAS = {s.name: s for s in (JOINTS, POSES, MOTION)}
+# The tracker's per-frame record: status (STATUSES) first, then any numeric
+# columns it measures (ms, iterations, points, residual_rms, ...); `message`
+# (why a frame was lost or skipped) is text.
+STATS = Schema("stats.csv", ("frame", "status"), key=None, text=("status", "message"), extra=True)
+# ok: tracked; lost: the tracker reports having lost the target; skipped:
+# deliberately not processed (so joints.csv may have no row for it).
+STATUSES = ("ok", "lost", "skipped")
+SCHEMAS = {s.name: s for s in (JOINTS, POSES, MOTION, STATS)}
 
 
 class Table:
@@ -213,8 +218,18 @@ def read_joints(path: str) -> JointTrack:
     return JointTrack(frames, positions, columns)
 
 
+def read_stats(path: str) -> Table:
+    """Reads stats.csv (STATS) and checks that every status is one of STATUSES."""
+    table = read_csv(path, STATS)
+    for frame, status in zip(table.frames, table["status"]):
+        if status not in STATUSES:
+            raise CsvError(f"{path}: frame {int(frame)}: column 'status': '{status}' is not "
+                           f"one of {', '.join(STATUSES)}")
+    return table
+
+
 def schema_for(path: str) -> Schema:
-    """The schema of a file by its name (joints.csv, poses.csv, motion.csv)."""
+    """The schema of a file by its name (joints.csv, poses.csv, motion.csv, stats.csv)."""
     name = os.path.basename(path)
     if name not in SCHEMAS:
         raise CsvError(f"{path}: unknown CSV file name (known: {', '.join(SCHEMAS)})")
@@ -223,8 +238,9 @@ def schema_for(path: str) -> Schema:
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(
-        description="Validate mimic CSV files (joints.csv, poses.csv, motion.csv) against their "
-                    "schemas: header, finite numbers, frames in order, one row per frame and key.")
+        description="Validate mimic CSV files (joints.csv, poses.csv, motion.csv, stats.csv) "
+                    "against their schemas: header, finite numbers, frames in order, one row "
+                    "per frame and key.")
     parser.add_argument("files", nargs="+", metavar="FILE")
     parser.add_argument("--schema", choices=sorted(SCHEMAS),
                         help="schema to use (default: from each file's name)")
@@ -233,7 +249,7 @@ def main(argv=None) -> int:
     for path in args.files:
         try:
             schema = SCHEMAS[args.schema] if args.schema else schema_for(path)
-            table = read_csv(path, schema)
+            table = read_stats(path) if schema is STATS else read_csv(path, schema)
             if schema.key is not None and len(table):
                 frames, rows = per_key_rows(table)
                 print(f"{path}: ok, {len(frames)} frames x {len(rows)} {schema.key}s")

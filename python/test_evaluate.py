@@ -1,0 +1,446 @@
+#!/usr/bin/python3
+"""Tests of evaluate.py on a hand-made fixture whose figures are known exactly.
+
+  test_evaluate.py [--tmp DIR] [unittest options]
+
+The fixture: 3 joints x 4 frames; the tracker's estimate is the truth plus
+offsets chosen so that the error magnitudes are whole millimetres:
+shoulder 1, 1, 1, 1; elbow 1, 2, 3, 4; wrist 5, 2, 7, 9 (3-D offsets such as
+(3, 4, 0) mm). Fixtures are written to a fresh folder under DIR (default: the
+system's temporary folder), removed afterwards when every test passed.
+"""
+
+import argparse
+import contextlib
+import io
+import math
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import unittest
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import evaluate  # noqa: E402
+import mimic_csv  # noqa: E402
+
+TMP_ROOT = None  # set by main()
+_fixtures = None  # the folder of this run's fixtures, made on first use
+
+
+def fixtures_dir():
+    global _fixtures
+    if _fixtures is None:
+        _fixtures = tempfile.mkdtemp(prefix="evaluate-", dir=TMP_ROOT)
+    return _fixtures
+SCRIPT = os.path.join(os.path.dirname(os.path.abspath(__file__)), "evaluate.py")
+
+JOINTS = ("shoulder", "elbow", "wrist")
+# Truth positions (m) per frame and joint: an arm moving a little.
+TRUTH = {
+    "shoulder": [(-0.198, -0.267673469, 1.45), (-0.195644411, -0.266962278, 1.4510052),
+                 (-0.19, -0.26, 1.452), (-0.187, -0.259, 1.4531)],
+    "elbow": [(-0.0669883816, 0.0132819645, 1.44999999), (-0.068, 0.0155, 1.4536608),
+              (-0.069, 0.016, 1.455), (-0.0703, 0.0171, 1.4572)],
+    "wrist": [(0.171, 0.0921, 1.38), (0.1688, 0.0957, 1.3822), (0.1651, 0.0993, 1.3861),
+              (0.1609, 0.1034, 1.3907)],
+}
+# Tracker minus truth (mm); the magnitudes are the comments.
+OFFSETS_MM = {
+    "shoulder": [(1, 0, 0), (0, -1, 0), (0, 0, 1), (-1, 0, 0)],  # 1 1 1 1
+    "elbow": [(1, 0, 0), (0, 2, 0), (0, 0, -3), (4, 0, 0)],  # 1 2 3 4
+    "wrist": [(3, 4, 0), (0, 0, -2), (2, -3, 6), (-1, 4, 8)],  # 5 2 7 9
+}
+# Worked by hand from the magnitudes e (mm): mean, population variance of
+# e/10 (cm^2), max, sqrt(mean(e^2)).
+EXPECTED = {
+    "shoulder": (4, 1.0, 0.0, 1.0, 1.0),
+    "elbow": (4, 2.5, 0.0125, 4.0, math.sqrt(7.5)),  # variance: (.15^2+.05^2)*2/4
+    "wrist": (4, 5.75, 0.066875, 9.0, math.sqrt(39.75)),  # (.075^2+.375^2+.125^2+.325^2)/4
+}
+# The same, in the printed precision, next to the seed's figures.
+EXPECTED_TABLE = """\
+joint     mean (mm)  variance (cm^2)  max (mm)  RMS (mm)  seed mean (mm)  seed variance (cm^2)
+--------  ---------  ---------------  --------  --------  --------------  --------------------
+shoulder      1.000         0.000000     1.000     1.000           0.567              0.003976
+elbow         2.500         0.012500     4.000     2.739           0.496              0.002582
+wrist         5.750         0.066875     9.000     6.305           0.552              0.009226
+frames: 4 evaluated of 4 in the ground truth, 0 missing, 0 skipped
+"""
+EXPECTED_MARKDOWN = """\
+| joint | mean (mm) | variance (cm^2) | max (mm) | RMS (mm) | seed mean (mm) | seed variance (cm^2) |
+|---|---:|---:|---:|---:|---:|---:|
+| shoulder | 1.000 | 0.000000 | 1.000 | 1.000 | 0.567 | 0.003976 |
+| elbow | 2.500 | 0.012500 | 4.000 | 2.739 | 0.496 | 0.002582 |
+| wrist | 5.750 | 0.066875 | 9.000 | 6.305 | 0.552 | 0.009226 |
+
+frames: 4 evaluated of 4 in the ground truth, 0 missing, 0 skipped
+"""
+
+
+def joints_csv(positions, columns="frame,joint,x,y,z", drop=(), rename=None):
+    """joints.csv text from {joint: [(x, y, z) per frame]}; repr keeps every digit."""
+    rename = rename or {}
+    lines = [columns]
+    extra = len(columns.split(",")) - 5
+    for frame in range(4):
+        if frame in drop:
+            continue
+        for joint, track in positions.items():
+            if (frame, joint) in drop:
+                continue
+            fields = [str(frame), rename.get(joint, joint)] + [repr(c) for c in track[frame]]
+            fields += [repr(100.0 + frame)] * extra  # u, v: not evaluated
+            lines.append(",".join(fields))
+    return "\n".join(lines) + "\n"
+
+
+def tracked():
+    return {joint: [tuple(t + o * 1e-3 for t, o in zip(TRUTH[joint][f], OFFSETS_MM[joint][f]))
+                    for f in range(4)] for joint in JOINTS}
+
+
+class EvaluateTest(unittest.TestCase):
+    def folder(self):
+        path = os.path.join(fixtures_dir(), self.id().rsplit(".", 1)[-1])
+        os.makedirs(path, exist_ok=True)
+        return path
+
+    @staticmethod
+    def write(path, text):
+        os.makedirs(os.path.dirname(path), exist_ok=True)
+        with open(path, "w", encoding="utf-8") as stream:
+            stream.write(text)
+        return path
+
+    def fixture(self, track_text=None, truth_text=None, stats=None):
+        """Writes truth/ground_truth/joints.csv and track/joints.csv (+ stats.csv);
+        returns (track_dir, truth_dir)."""
+        root = self.folder()
+        truth_dir, track_dir = os.path.join(root, "truth"), os.path.join(root, "track")
+        self.write(os.path.join(truth_dir, "ground_truth", "joints.csv"),
+                   truth_text or joints_csv(TRUTH, "frame,joint,x,y,z,u,v"))
+        self.write(os.path.join(track_dir, "joints.csv"), track_text or joints_csv(tracked()))
+        if stats is not None:
+            self.write(os.path.join(track_dir, "stats.csv"), stats)
+        return track_dir, truth_dir
+
+    def run_main(self, *args):
+        """(exit status, stdout, stderr) of evaluate.main, run in this process."""
+        out, err = io.StringIO(), io.StringIO()
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+            try:
+                code = evaluate.main([str(a) for a in args])
+            except SystemExit as exit_:  # argparse's usage errors
+                code = exit_.code
+        return code, out.getvalue(), err.getvalue()
+
+    def assertBadInput(self, args, path, *fragments):
+        """Exit 2 with one line on stderr that names `path` and every fragment."""
+        code, out, err = self.run_main(*args)
+        self.assertEqual(code, 2, err)
+        self.assertEqual(out, "")
+        self.assertEqual(err.count("\n"), 1, err)
+        self.assertTrue(err.startswith(f"evaluate: error: {path}: "), err)
+        for fragment in fragments:
+            self.assertIn(fragment, err)
+
+    def read_figures(self, path):
+        with open(path, encoding="utf-8") as stream:
+            lines = stream.read().splitlines()
+        self.assertEqual(lines[0], "joint,frames,mean_mm,variance_cm2,max_mm,rms_mm")
+        figures = {}
+        for line in lines[1:]:
+            joint, frames, *values = line.split(",")
+            figures[joint] = (int(frames),) + tuple(float(v) for v in values)
+        return figures
+
+    def assertFigures(self, figures, expected):
+        self.assertEqual(list(figures), list(expected))  # the truth's joint order
+        for joint, values in expected.items():
+            self.assertEqual(figures[joint][0], values[0], joint)
+            for name, got, want in zip(evaluate.CSV_HEADER[2:], figures[joint][1:], values[1:]):
+                self.assertLessEqual(abs(got - want), 1e-9, f"{joint} {name}: {got} != {want}")
+
+    # ---- the figures --------------------------------------------------------
+
+    def test_known_values(self):
+        track, truth = self.fixture()
+        out_csv = os.path.join(self.folder(), "out.csv")
+        code, out, err = self.run_main(track, "--truth", truth, "--csv", out_csv)
+        self.assertEqual((code, err), (0, ""))
+        self.assertFigures(self.read_figures(out_csv), EXPECTED)
+        evaluation = evaluate.evaluate(track, truth)
+        self.assertFigures({e.joint: tuple(e)[1:] for e in evaluation.joints}, EXPECTED)
+
+    def test_plain_table(self):
+        track, truth = self.fixture()
+        self.assertEqual(self.run_main(track, "--truth", truth), (0, EXPECTED_TABLE, ""))
+
+    def test_markdown_file(self):
+        track, truth = self.fixture()
+        out_md = os.path.join(self.folder(), "table.md")
+        code, out, _ = self.run_main(track, "--truth", truth, "--markdown", out_md)
+        self.assertEqual((code, out), (0, EXPECTED_TABLE))
+        with open(out_md, encoding="utf-8") as stream:
+            self.assertEqual(stream.read(), EXPECTED_MARKDOWN)
+
+    def test_csv_file_rows(self):
+        track, truth = self.fixture()
+        out_csv = os.path.join(self.folder(), "out.csv")
+        self.assertEqual(self.run_main(track, "--truth", truth, "--csv", out_csv)[0], 0)
+        with open(out_csv, encoding="utf-8") as stream:
+            lines = stream.read().splitlines()
+        self.assertEqual(lines[0], "joint,frames,mean_mm,variance_cm2,max_mm,rms_mm")
+        self.assertEqual([line.split(",")[:2] for line in lines[1:]],
+                         [["shoulder", "4"], ["elbow", "4"], ["wrist", "4"]])
+        # Every digit, not the table's rounding: floats that round-trip.
+        for line in lines[1:]:
+            self.assertEqual([repr(float(v)) for v in line.split(",")[2:]], line.split(",")[2:])
+
+    def test_seed_column_only_for_seed_joints(self):
+        rename = {"wrist": "hand"}
+        track, truth = self.fixture(
+            track_text=joints_csv(tracked(), rename=rename),
+            truth_text=joints_csv(TRUTH, "frame,joint,x,y,z,u,v", rename=rename))
+        code, out, _ = self.run_main(track, "--truth", truth)
+        self.assertEqual(code, 0)
+        self.assertIn("\nhand          5.750         0.066875     9.000     6.305"
+                      "               -                     -\n", out)
+
+    def test_joint_order_of_the_tracker_does_not_matter(self):
+        reordered = {joint: tracked()[joint] for joint in reversed(JOINTS)}
+        track, truth = self.fixture(track_text=joints_csv(reordered))
+        self.assertEqual(self.run_main(track, "--truth", truth), (0, EXPECTED_TABLE, ""))
+
+    # ---- thresholds -----------------------------------------------------------
+
+    def test_thresholds_pass(self):
+        track, truth = self.fixture()
+        code, out, _ = self.run_main(track, "--truth", truth, "--max-mean", "all=5.8",
+                                     "--max-mean", "shoulder=1.01", "--max-var", "wrist=0.07",
+                                     "--max-var", "all=0.067", "--max-max", "elbow=4.001")
+        self.assertEqual((code, out), (0, EXPECTED_TABLE))
+
+    def test_thresholds_fail(self):
+        track, truth = self.fixture()
+        code, out, err = self.run_main(track, "--truth", truth, "--max-mean", "wrist=5.5",
+                                       "--max-mean", "elbow=3", "--max-var", "elbow=0.01",
+                                       "--max-max", "all=8")
+        self.assertEqual((code, err), (1, ""))
+        self.assertEqual(out, EXPECTED_TABLE +
+                         "FAIL wrist mean 5.75 mm > 5.5 mm\n"
+                         "FAIL elbow variance 0.0125 cm^2 > 0.01 cm^2\n"
+                         "FAIL wrist max 9 mm > 8 mm\n")
+
+    def test_threshold_all_names_every_joint(self):
+        track, truth = self.fixture()
+        code, out, _ = self.run_main(track, "--truth", truth, "--max-mean", "all=0.5")
+        self.assertEqual(code, 1)
+        self.assertEqual(out.splitlines()[-3:], ["FAIL shoulder mean 1 mm > 0.5 mm",
+                                                 "FAIL elbow mean 2.5 mm > 0.5 mm",
+                                                 "FAIL wrist mean 5.75 mm > 0.5 mm"])
+
+    def test_value_just_above_limit_prints_above_it(self):
+        self.assertEqual(evaluate._shown(0.5500001, 0.55), "0.5500001")
+        self.assertEqual(evaluate._shown(0.61, 0.55), "0.61")
+
+    # ---- missing, skipped and lost frames ----------------------------------
+
+    def test_missing_frame_fails(self):
+        track, truth = self.fixture(track_text=joints_csv(tracked(), drop={2}))
+        out_csv = os.path.join(self.folder(), "out.csv")
+        code, out, _ = self.run_main(track, "--truth", truth, "--csv", out_csv)
+        self.assertEqual(code, 1)
+        lines = out.splitlines()
+        self.assertEqual(lines[-2], "frames: 3 evaluated of 4 in the ground truth, 1 missing, "
+                                    "0 skipped")
+        self.assertEqual(lines[-1], "FAIL 1 frame of the ground truth without a row in "
+                                    f"{os.path.join(track, 'joints.csv')} (frame 2)")
+        # The figures cover the frames that are there: elbow 1, 2, 4 mm.
+        figures = self.read_figures(out_csv)
+        self.assertEqual(figures["elbow"][0], 3)
+        self.assertLessEqual(abs(figures["elbow"][1] - 7 / 3), 1e-9)
+        self.assertLessEqual(abs(figures["wrist"][3] - 9.0), 1e-9)
+
+    def test_several_missing_frames(self):
+        track, truth = self.fixture(track_text=joints_csv(tracked(), drop={0, 3}))
+        code, out, _ = self.run_main(track, "--truth", truth)
+        self.assertEqual(code, 1)
+        self.assertTrue(out.splitlines()[-1].startswith("FAIL 2 frames of the ground truth "),
+                        out)
+        self.assertTrue(out.endswith("(frames 0, 3)\n"), out)
+
+    def test_skipped_frame_is_not_a_failure(self):
+        track, truth = self.fixture(track_text=joints_csv(tracked(), drop={2}),
+                                    stats="frame,status\n0,ok\n1,ok\n2,skipped\n3,ok\n")
+        code, out, _ = self.run_main(track, "--truth", truth)
+        self.assertEqual(code, 0, out)
+        self.assertEqual(out.splitlines()[-1], "frames: 3 evaluated of 4 in the ground truth, "
+                                               "0 missing, 1 skipped; 0 lost (stats.csv)")
+
+    def test_lost_frame_without_row_is_still_missing(self):
+        track, truth = self.fixture(track_text=joints_csv(tracked(), drop={2}),
+                                    stats="frame,status\n0,ok\n1,ok\n2,lost\n3,ok\n")
+        code, out, _ = self.run_main(track, "--truth", truth)
+        self.assertEqual(code, 1)
+        self.assertIn("FAIL 1 frame of the ground truth", out)
+
+    def test_lost_count_and_max_lost(self):
+        stats = ("frame,status,ms,iterations,points,residual_rms\n0,ok,31.5,4,812,1.25\n"
+                 "1,lost,40,20,90,9.5\n2,lost,41,20,80,9.75\n3,ok,30,5,800,1.5\n")
+        track, truth = self.fixture(stats=stats)
+        code, out, _ = self.run_main(track, "--truth", truth)
+        self.assertEqual(code, 0)
+        self.assertEqual(out.splitlines()[-1], "frames: 4 evaluated of 4 in the ground truth, "
+                                               "0 missing, 0 skipped; 2 lost (stats.csv)")
+        # Lost frames that have rows are still evaluated.
+        self.assertEqual(out.splitlines()[:-1], EXPECTED_TABLE.splitlines()[:-1])
+        self.assertEqual(self.run_main(track, "--truth", truth, "--max-lost", "2")[0], 0)
+        code, out, _ = self.run_main(track, "--truth", truth, "--max-lost", "1")
+        self.assertEqual(code, 1)
+        self.assertEqual(out.splitlines()[-1], "FAIL lost 2 frames > 1")
+
+    def test_max_lost_needs_stats(self):
+        track, truth = self.fixture()
+        self.assertBadInput([track, "--truth", truth, "--max-lost", "0"],
+                            os.path.join(track, "stats.csv"), "no such file")
+
+    # ---- bad input: exit 2, one line naming the file -----------------------
+
+    def test_mismatched_joints(self):
+        track, truth = self.fixture(track_text=joints_csv(tracked(), rename={"wrist": "hand"}))
+        self.assertBadInput([track, "--truth", truth], os.path.join(track, "joints.csv"),
+                            "joints differ", "no wrist", "unknown hand")
+        fewer = {joint: tracked()[joint] for joint in JOINTS[:2]}
+        track, truth = self.fixture(track_text=joints_csv(fewer))
+        self.assertBadInput([track, "--truth", truth], os.path.join(track, "joints.csv"),
+                            "no wrist")
+
+    def test_joint_missing_in_one_frame(self):
+        track, truth = self.fixture(track_text=joints_csv(tracked(), drop={(1, "elbow")}))
+        self.assertBadInput([track, "--truth", truth], os.path.join(track, "joints.csv"),
+                            "'elbow' has no row in frame 1")
+
+    def test_missing_files(self):
+        track, truth = self.fixture()
+        os.remove(os.path.join(track, "joints.csv"))
+        self.assertBadInput([track, "--truth", truth], os.path.join(track, "joints.csv"))
+        self.assertBadInput([track, "--truth", track],
+                            os.path.join(track, "ground_truth", "joints.csv"))
+
+    def test_malformed_and_non_finite(self):
+        text = joints_csv(tracked())
+        track, truth = self.fixture(track_text=text.replace("\n2,elbow,", "\n2,elbow,x", 1))
+        self.assertBadInput([track, "--truth", truth], os.path.join(track, "joints.csv"),
+                            "line 9", "column 'x'", "not a number")
+        bad = tracked()
+        bad["elbow"][2] = (math.inf, 0.0, 1.0)
+        track, truth = self.fixture(track_text=joints_csv(bad))
+        self.assertBadInput([track, "--truth", truth], os.path.join(track, "joints.csv"),
+                            "line 9", "not finite")
+        bad = dict(TRUTH, wrist=TRUTH["wrist"][:3] + [(0.16, math.nan, 1.39)])
+        track, truth = self.fixture(truth_text=joints_csv(bad))
+        self.assertBadInput([track, "--truth", truth],
+                            os.path.join(truth, "ground_truth", "joints.csv"), "column 'y'",
+                            "not finite")
+        track, truth = self.fixture(track_text="frame,joint,x,z,y\n0,shoulder,1,2,3\n")
+        self.assertBadInput([track, "--truth", truth], os.path.join(track, "joints.csv"),
+                            "header")
+
+    def test_frame_not_in_truth(self):
+        extra = joints_csv(tracked()) + "7,shoulder,0,0,1\n7,elbow,0,0,1\n7,wrist,0,0,1\n"
+        track, truth = self.fixture(track_text=extra)
+        self.assertBadInput([track, "--truth", truth], os.path.join(track, "joints.csv"),
+                            "frame 7 is not in")
+
+    def test_bad_stats(self):
+        track, truth = self.fixture(stats="frame,status\n0,ok\n1,fine\n")
+        self.assertBadInput([track, "--truth", truth], os.path.join(track, "stats.csv"),
+                            "frame 1", "'fine'")
+        track, truth = self.fixture(stats="frame,ms\n0,3\n")
+        self.assertBadInput([track, "--truth", truth], os.path.join(track, "stats.csv"),
+                            "header")
+        track, truth = self.fixture(stats="frame,status,ms\n0,ok,x\n")
+        self.assertBadInput([track, "--truth", truth], os.path.join(track, "stats.csv"),
+                            "column 'ms'")
+        track, truth = self.fixture(stats="frame,status\n0,ok\n9,ok\n")
+        self.assertBadInput([track, "--truth", truth], os.path.join(track, "stats.csv"),
+                            "frame 9 is not in")
+
+    def test_threshold_for_unknown_joint(self):
+        track, truth = self.fixture()
+        self.assertBadInput([track, "--truth", truth, "--max-var", "hand=1"],
+                            os.path.join(truth, "ground_truth", "joints.csv"),
+                            "no joint 'hand'", "--max-var hand=1")
+
+    def test_bad_command_line(self):
+        track, truth = self.fixture()
+        for bad in (["--max-mean", "wrist"], ["--max-mean", "=1"], ["--max-var", "wrist=nan"],
+                    ["--max-max", "wrist=-1"], ["--max-lost", "-1"], ["--max-lost", "1.5"]):
+            code, _, err = self.run_main(track, "--truth", truth, *bad)
+            self.assertEqual(code, 2, bad)
+            self.assertIn("error:", err)
+        self.assertEqual(self.run_main(track)[0], 2)  # --truth is required
+
+    def test_unwritable_output(self):
+        track, truth = self.fixture()
+        path = os.path.join(self.folder(), "no", "such", "folder", "out.csv")
+        self.assertBadInput([track, "--truth", truth, "--csv", path], path, "cannot write")
+
+    # ---- the script as a program ---------------------------------------------
+
+    def test_script(self):
+        track, truth = self.fixture()
+        run = subprocess.run([sys.executable, SCRIPT, track, "--truth", truth],
+                             capture_output=True, text=True, timeout=30)
+        self.assertEqual((run.returncode, run.stdout, run.stderr), (0, EXPECTED_TABLE, ""))
+        run = subprocess.run([sys.executable, SCRIPT, track, "--truth", truth,
+                              "--max-max", "wrist=8.5"], capture_output=True, text=True,
+                             timeout=30)
+        self.assertEqual(run.returncode, 1)
+        self.assertTrue(run.stdout.endswith("\nFAIL wrist max 9 mm > 8.5 mm\n"), run.stdout)
+        run = subprocess.run([sys.executable, SCRIPT, "--help"], capture_output=True,
+                             text=True, timeout=30)
+        self.assertEqual(run.returncode, 0)
+        self.assertIn("--max-lost", run.stdout)
+
+
+class StatsSchemaTest(unittest.TestCase):
+    """mimic_csv.STATS and read_stats, which evaluate.py relies on."""
+
+    def test_stats(self):
+        folder = os.path.join(fixtures_dir(), "stats")
+        path = EvaluateTest.write(os.path.join(folder, "stats.csv"),
+                                  "frame,status,ms,residual_rms\n0,ok,12.5,1\n1,lost,13,2\n"
+                                  "3,skipped,0,0\n")
+        self.assertIs(mimic_csv.schema_for(path), mimic_csv.STATS)
+        table = mimic_csv.read_stats(path)
+        self.assertEqual(table["status"], ["ok", "lost", "skipped"])
+        self.assertEqual(table["frame"].tolist(), [0, 1, 3])
+        self.assertEqual(table["ms"].tolist(), [12.5, 13, 0])
+        bad = EvaluateTest.write(os.path.join(folder, "bad", "stats.csv"),
+                                 "frame,status\n0,ok\n0,ok\n")
+        with self.assertRaises(mimic_csv.CsvError):
+            mimic_csv.read_stats(bad)
+
+
+def main() -> int:
+    global TMP_ROOT
+    parser = argparse.ArgumentParser(description="Tests of evaluate.py.",
+                                     epilog="Further arguments go to unittest.")
+    parser.add_argument("--tmp", metavar="DIR", help="where to write the fixture files")
+    args, rest = parser.parse_known_args()
+    if args.tmp:
+        os.makedirs(args.tmp, exist_ok=True)
+        TMP_ROOT = args.tmp
+    program = unittest.main(argv=[sys.argv[0]] + rest, exit=False)
+    result = program.result
+    if result.wasSuccessful() and _fixtures:
+        shutil.rmtree(_fixtures, ignore_errors=True)
+    return 0 if result.wasSuccessful() and result.testsRun > 0 else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -17,16 +17,18 @@ struct SampleBuffers {
   std::vector<float> depth;
   std::vector<int> link;
   std::vector<float> u, v;
+  std::vector<int> triangle;  // index into the link's mesh, when asked for
 
   // Clears for a new image; reuses the memory so that rendering a sequence
   // does not fault in tens of megabytes per frame.
-  void Reset(int w, int h, bool with_uv) {
+  void Reset(int w, int h, bool with_uv, bool with_triangle = false) {
     width = w;
     height = h;
     depth.assign(size_t(w) * h, std::numeric_limits<float>::infinity());
     link.assign(size_t(w) * h, -1);
     u.resize(with_uv ? depth.size() : 0);
     v.resize(with_uv ? depth.size() : 0);
+    triangle.resize(with_triangle ? depth.size() : 0);
   }
 };
 
@@ -51,10 +53,12 @@ void RasteriseLink(const Camera& camera, const TriangleMesh& mesh, const Rigid3d
     if (p.z() >= near_plane) pixel[i] = camera.Project(p);
   }
   const bool with_uv = !buffers->u.empty() && mesh.HasUvs();
+  const bool with_triangle = !buffers->triangle.empty();
   const int w = buffers->width;
   const int h = buffers->height;
 
-  for (const Eigen::Vector3i& tri : mesh.triangles) {
+  for (size_t t = 0; t < mesh.triangles.size(); ++t) {
+    const Eigen::Vector3i& tri = mesh.triangles[t];
     int i0 = tri[0], i1 = tri[1], i2 = tri[2];
     if (depth[i0] < near_plane || depth[i1] < near_plane || depth[i2] < near_plane) continue;
     Eigen::Vector2d p0 = pixel[i0], p1 = pixel[i1], p2 = pixel[i2];
@@ -106,6 +110,7 @@ void RasteriseLink(const Camera& camera, const TriangleMesh& mesh, const Rigid3d
         if (!(z < buffers->depth[index])) continue;
         buffers->depth[index] = static_cast<float>(z);
         buffers->link[index] = link_index;
+        if (with_triangle) buffers->triangle[index] = static_cast<int>(t);
         if (with_uv) {
           const Eigen::Vector2d t = (w0 * uv[0] + w1 * uv[1] + w2 * uv[2]) * z;
           buffers->u[index] = static_cast<float>(t.x());
@@ -235,18 +240,22 @@ RenderOutput Renderer::Render(const Model& model, const ModelPose& pose,
 }
 
 void Renderer::RenderDepth(const Model& model, const ModelPose& pose, cv::Mat* depth,
-                           cv::Mat* link_id) const {
+                           cv::Mat* link_id, cv::Mat* triangle_id) const {
   SampleBuffers& samples = ThreadBuffers();
-  samples.Reset(camera_.width, camera_.height, /*with_uv=*/false);
+  samples.Reset(camera_.width, camera_.height, /*with_uv=*/false, triangle_id != nullptr);
   Rasterise(camera_, model, pose, options_.near_plane, &samples);
   depth->create(camera_.height, camera_.width, CV_32F);
   link_id->create(camera_.height, camera_.width, CV_32S);
+  if (triangle_id) triangle_id->create(camera_.height, camera_.width, CV_32S);
   for (int y = 0; y < camera_.height; ++y) {
+    float* depth_row = depth->ptr<float>(y);
+    int* link_row = link_id->ptr<int>(y);
     for (int x = 0; x < camera_.width; ++x) {
       const size_t index = size_t(y) * camera_.width + x;
       const int l = samples.link[index];
-      link_id->at<int>(y, x) = l;
-      depth->at<float>(y, x) = l < 0 ? 0.f : samples.depth[index];
+      link_row[x] = l;
+      depth_row[x] = l < 0 ? 0.f : samples.depth[index];
+      if (triangle_id) triangle_id->at<int>(y, x) = l < 0 ? -1 : samples.triangle[index];
     }
   }
 }

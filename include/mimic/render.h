@@ -50,9 +50,10 @@ class Renderer {
                       const cv::Mat& background = cv::Mat()) const;
 
   // Only depth and link ids at pixel centres (no texture, no supersampling):
-  // what visibility tests need, cheaply.
-  void RenderDepth(const Model& model, const ModelPose& pose, cv::Mat* depth,
-                   cv::Mat* link_id) const;
+  // what visibility tests need, cheaply. `triangle_id` (optional, CV_32S)
+  // receives the index of the visible triangle in its link's mesh, -1 = none.
+  void RenderDepth(const Model& model, const ModelPose& pose, cv::Mat* depth, cv::Mat* link_id,
+                   cv::Mat* triangle_id = nullptr) const;
 
   const Camera& camera() const { return camera_; }
 

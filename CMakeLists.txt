@@ -13,7 +13,7 @@ option(MIMIC_BUILD_TESTS "Build the GoogleTest suite and register the Python che
 option(MIMIC_ENABLE_SANITIZERS "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
-find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs videoio calib3d)
 find_package(Ceres REQUIRED)
 find_package(assimp REQUIRED)
 find_package(Threads REQUIRED)
@@ -30,11 +30,17 @@ endif()
 
 add_library(mimic
   src/camera.cc
+  src/frame_source.cc
   src/geometry.cc
+  src/initialize.cc
+  src/ml_estimator.cc
   src/mesh.cc
   src/model.cc
+  src/observation_points.cc
   src/render.cc
   src/synthetic.cc
+  src/tracker.cc
+  src/writers.cc
   src/yaml_io.cc
 )
 add_library(mimic::mimic ALIAS mimic)
@@ -43,7 +49,8 @@ target_include_directories(mimic PUBLIC
   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(mimic
   PUBLIC Eigen3::Eigen opencv_core
-  PRIVATE opencv_imgproc opencv_imgcodecs assimp::assimp Threads::Threads mimic_warnings)
+  PRIVATE Ceres::ceres
+  PRIVATE opencv_imgproc opencv_imgcodecs opencv_videoio assimp::assimp Threads::Threads mimic_warnings)
 
 add_subdirectory(apps)
 

@@ -12,7 +12,7 @@ dimensions:
 appearance:
   - { link: upper_arm, texture: ../textures/circuit_board.jpg }
   - { link: forearm, texture: ../textures/fabric_floral_b.jpg }
-  - { link: hand, color: [ 120., 150., 200. ] }
+  - { link: hand, texture: ../textures/fur.jpg }
 background: ../textures/background_home.jpg
 frames: 300
 fps: 30

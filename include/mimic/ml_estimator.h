@@ -1,0 +1,86 @@
+// The seed's step 5 for one link: the Maximum-Likelihood estimate of its
+// motion from frame-to-frame intensity differences at observation points.
+//
+// A point P of the link moves to P' = R(w) (P - C) + C + t (rotation vector
+// w about the link's rotation centre C, then translation t). Its frame
+// difference is FD_i = I_k(pi(P')) - I_i, with I_i the point's intensity in
+// the first frame. Under the error model below, FD_i is zero-mean Gaussian
+// with variance sigma_i^2, so maximising p(FD | w, t) is minimising
+// sum_i FD_i^2 / sigma_i^2: a weighted non-linear least-squares problem,
+// solved by Ceres with analytic derivatives, coarse to fine over an image
+// pyramid, and re-weighted as the estimate moves.
+#pragma once
+
+#include <Eigen/Core>
+#include <string>
+#include <vector>
+
+#include "mimic/camera.h"
+#include "mimic/observation_points.h"
+
+namespace mimic {
+
+// sigma_i^2 = 2 sigma_n^2 + g_i^T J_pi (Sigma_P + sigma_s^2 n n^T) J_pi^T g_i:
+// camera noise in the two images the difference involves, the point's
+// position error left by earlier estimates (Sigma_P), and the shape error
+// of the model's surface along its normal n (sigma_s).
+struct ErrorModelOptions {
+  double camera_noise_sigma = 1.0;  // grey levels
+  double shape_sigma = 0.0005;      // metres
+  bool use_position_error = true;
+  bool IsValid() const { return camera_noise_sigma > 0 && shape_sigma >= 0; }
+};
+
+double IntensityErrorVariance(const Eigen::Vector2d& gradient,
+                              const Eigen::Matrix<double, 2, 3>& projection_jacobian,
+                              const Eigen::Matrix3d& position_covariance,
+                              const Eigen::Vector3d& normal, const ErrorModelOptions& options);
+
+// d pi / d P at a camera point (distortion included), pixels per metre.
+Eigen::Matrix<double, 2, 3> ProjectionJacobian(const Camera& camera, const Eigen::Vector3d& point);
+
+struct EstimatorOptions {
+  ErrorModelOptions error_model;
+  int max_iterations = 20;     // Ceres iterations per solve
+  int reweightings = 2;        // extra solves at full resolution with sigma_i recomputed
+  double update_tolerance = 1e-7;  // stop re-weighting below this change (rad, m)
+  double huber_threshold = 0;  // in sigmas; 0 = the pure Gaussian ML estimate
+  bool IsValid() const {
+    return error_model.IsValid() && max_iterations > 0 && reweightings >= 0 &&
+           update_tolerance >= 0 && huber_threshold >= 0;
+  }
+};
+
+// One observation point as the estimator sees it in this frame.
+struct PointObservation {
+  Eigen::Vector3d point = Eigen::Vector3d::Zero();   // camera coordinates before the motion
+  Eigen::Vector3d normal = Eigen::Vector3d::Zero();  // camera coordinates
+  Eigen::Matrix3d position_covariance = Eigen::Matrix3d::Zero();  // Sigma_P, m^2
+  const ObservationPoint* source = nullptr;          // reference intensities and gradients
+};
+
+struct LinkMotion {
+  Eigen::Vector3d rotation = Eigen::Vector3d::Zero();     // rotation vector about the centre
+  Eigen::Vector3d translation = Eigen::Vector3d::Zero();  // metres
+};
+
+struct EstimateSummary {
+  bool usable = false;      // finite, solved, enough points
+  int iterations = 0;       // Ceres iterations over all levels and re-weightings
+  int points = 0;           // observations used at full resolution
+  double residual_rms = 0;  // RMS of FD_i at the solution, grey levels
+  // Covariance of (rotation, translation) at the solution, (J^T J)^-1 of the
+  // weighted residuals; the translation block is zero when it was not estimated.
+  Eigen::Matrix<double, 6, 6> covariance = Eigen::Matrix<double, 6, 6>::Zero();
+  std::string message;
+};
+
+// Estimates the motion of one link about `center`; only the rotation when
+// `estimate_translation` is false (a child on its spherical joint).
+// `motion` holds the starting value and receives the estimate.
+EstimateSummary EstimateLinkMotion(const ImagePyramid& frame,
+                                   const std::vector<PointObservation>& points,
+                                   const Eigen::Vector3d& center, bool estimate_translation,
+                                   const EstimatorOptions& options, LinkMotion* motion);
+
+}  // namespace mimic

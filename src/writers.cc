@@ -1,0 +1,171 @@
+#include "mimic/writers.h"
+
+#include <cstdio>
+#include <filesystem>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
+
+#include "mimic/error.h"
+
+namespace mimic {
+namespace fs = std::filesystem;
+
+const char kJointsHeader[] = "frame,joint,x,y,z,u,v";
+const char kMotionHeader[] = "frame,link,dtx,dty,dtz,drx,dry,drz";
+const char kPosesHeader[] = "frame,link,tx,ty,tz,rx,ry,rz";
+const char kStatsHeader[] =
+    "frame,status,timestamp,ms,ms_pyramid,ms_visibility,ms_solve,iterations,points,residual_rms,"
+    "message";
+
+namespace {
+
+std::string Fmt(double value) {
+  char buffer[32];
+  std::snprintf(buffer, sizeof buffer, "%.9g", value);
+  return buffer;
+}
+
+void Open(std::ofstream* out, const std::string& path, const char* header) {
+  out->open(path, std::ios::out | std::ios::trunc);
+  if (!*out) throw Error(path + ": cannot be written");
+  *out << header << '\n';
+  out->flush();
+}
+
+// A message as one CSV field: no commas, quotes or newlines to escape.
+std::string CsvField(std::string text) {
+  for (char& c : text) {
+    if (c == ',' || c == '"' || c == '\n' || c == '\r') c = ';';
+  }
+  return text;
+}
+
+}  // namespace
+
+TrackWriter::TrackWriter(const std::string& dir, const Model& model, const Camera& camera)
+    : dir_(dir), model_(model), camera_(camera) {
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (!fs::is_directory(dir, ec)) throw Error(dir + ": cannot create the output folder");
+  Open(&joints_, dir + "/joints.csv", kJointsHeader);
+  Open(&motion_, dir + "/motion.csv", kMotionHeader);
+  Open(&poses_, dir + "/poses.csv", kPosesHeader);
+  Open(&stats_, dir + "/stats.csv", kStatsHeader);
+}
+
+void TrackWriter::Write(const FrameEstimate& e) {
+  const int k = e.frame;
+  for (const JointPosition& j : e.joints) {
+    const Eigen::Vector3d& p = j.position_in_cam;
+    const Eigen::Vector2d uv = p.z() > 0 ? camera_.Project(p) : Eigen::Vector2d(NAN, NAN);
+    joints_ << k << ',' << j.name << ',' << Fmt(p.x()) << ',' << Fmt(p.y()) << ',' << Fmt(p.z())
+            << ',' << Fmt(uv.x()) << ',' << Fmt(uv.y()) << '\n';
+  }
+  for (size_t l = 0; l < model_.links.size(); ++l) {
+    const LinkMotion& m = e.motion[l];
+    motion_ << k << ',' << model_.links[l].name << ',' << Fmt(m.translation.x()) << ','
+            << Fmt(m.translation.y()) << ',' << Fmt(m.translation.z()) << ','
+            << Fmt(m.rotation.x()) << ',' << Fmt(m.rotation.y()) << ',' << Fmt(m.rotation.z())
+            << '\n';
+    const Rigid3d& t = e.pose.cam_from_link[l];
+    const Eigen::Vector3d r = t.RotationVector();
+    poses_ << k << ',' << model_.links[l].name << ',' << Fmt(t.translation.x()) << ','
+           << Fmt(t.translation.y()) << ',' << Fmt(t.translation.z()) << ',' << Fmt(r.x()) << ','
+           << Fmt(r.y()) << ',' << Fmt(r.z()) << '\n';
+  }
+  char timing[160];
+  std::snprintf(timing, sizeof timing, "%.3f,%.3f,%.3f,%.3f,%d,%d,%.4f", e.ms_total, e.ms_pyramid,
+                e.ms_visibility, e.ms_solve, e.iterations, e.points, e.residual_rms);
+  stats_ << k << ',' << TrackStatusName(e.status) << ',' << Fmt(e.timestamp) << ',' << timing
+         << ',' << CsvField(e.message) << '\n';
+  // Every frame complete on disk before the next one starts.
+  joints_.flush();
+  motion_.flush();
+  poses_.flush();
+  stats_.flush();
+  if (!joints_ || !motion_ || !poses_ || !stats_) throw Error(dir_ + ": writing the output failed");
+}
+
+cv::Mat DrawOverlay(const cv::Mat& frame, const Model& model, const Camera& camera,
+                    const ModelPose& pose, const std::string& caption) {
+  cv::Mat out;
+  if (frame.channels() == 1) {
+    cv::cvtColor(frame, out, cv::COLOR_GRAY2BGR);
+  } else {
+    out = frame.clone();
+  }
+  static const cv::Vec3b kColors[] = {{0, 255, 255}, {255, 0, 255}, {255, 255, 0},
+                                      {0, 128, 255}, {0, 255, 0},   {255, 128, 0}};
+  cv::Mat depth, link_id;
+  Renderer(camera, RenderOptions{1, 0.01}).RenderDepth(model, pose, &depth, &link_id);
+  for (int y = 1; y + 1 < out.rows; ++y) {
+    for (int x = 1; x + 1 < out.cols; ++x) {
+      const int l = link_id.at<int>(y, x);
+      if (l < 0) continue;
+      if (link_id.at<int>(y - 1, x) != l || link_id.at<int>(y + 1, x) != l ||
+          link_id.at<int>(y, x - 1) != l || link_id.at<int>(y, x + 1) != l) {
+        out.at<cv::Vec3b>(y, x) = kColors[l % 6];
+      }
+    }
+  }
+  const std::vector<JointPosition> joints = JointPositions(model, pose);
+  auto pixel = [&](const Eigen::Vector3d& p) {
+    const Eigen::Vector2d uv = camera.Project(p);
+    return cv::Point(int(std::lround(uv.x())), int(std::lround(uv.y())));
+  };
+  for (size_t l = 0; l < model.links.size(); ++l) {
+    const Rigid3d& t = pose.cam_from_link[l];
+    const Eigen::Vector3d a = t.translation;
+    const Eigen::Vector3d b = t * Eigen::Vector3d(0, 0, model.links[l].length);
+    if (a.z() > 0 && b.z() > 0) cv::line(out, pixel(a), pixel(b), cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
+  }
+  for (const JointPosition& j : joints) {
+    if (j.position_in_cam.z() > 0) cv::circle(out, pixel(j.position_in_cam), 3, cv::Scalar(0, 0, 255), -1, cv::LINE_AA);
+  }
+  if (!caption.empty()) {
+    cv::putText(out, caption, {8, 20}, cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(0, 0, 0), 3, cv::LINE_AA);
+    cv::putText(out, caption, {8, 20}, cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
+  }
+  return out;
+}
+
+struct OverlayWriter::Video {
+  cv::VideoWriter writer;
+};
+
+OverlayWriter::OverlayWriter(const std::string& path, cv::Size size, double fps) : path_(path) {
+  const fs::path p(path);
+  std::error_code ec;
+  if (path.back() == '/' || !p.has_extension() || fs::is_directory(p, ec)) {
+    folder_ = path;
+    fs::create_directories(folder_, ec);
+    if (!fs::is_directory(folder_, ec)) throw Error(path + ": cannot create the overlay folder");
+    return;
+  }
+  std::string ext = p.extension().string();
+  for (char& c : ext) c = static_cast<char>(std::tolower(c));
+  const int fourcc = ext == ".mp4" ? cv::VideoWriter::fourcc('m', 'p', '4', 'v')
+                                   : cv::VideoWriter::fourcc('M', 'J', 'P', 'G');
+  video_ = std::make_unique<Video>();
+  if (!video_->writer.open(path, cv::CAP_FFMPEG, fourcc, fps > 0 ? fps : 30, size, true)) {
+    throw Error(path + ": cannot be written as a video (try .avi, or a folder ending in /)");
+  }
+}
+
+OverlayWriter::~OverlayWriter() {
+  if (video_) video_->writer.release();
+}
+
+void OverlayWriter::Write(const cv::Mat& image) {
+  if (video_) {
+    video_->writer.write(image);
+  } else {
+    char name[32];
+    std::snprintf(name, sizeof name, "/%06d.png", count_);
+    if (!cv::imwrite(folder_ + name, image)) throw Error(folder_ + name + ": cannot be written");
+  }
+  ++count_;
+}
+
+}  // namespace mimic

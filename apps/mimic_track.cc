@@ -11,6 +11,8 @@
 #include <memory>
 #include <string>
 
+#include <opencv2/core.hpp>
+
 #include "mimic/error.h"
 #include "mimic/frame_source.h"
 #include "mimic/initialize.h"
@@ -157,6 +159,9 @@ int main(int argc, char** argv) {
   if (const int code = Parse(argc, argv, &args)) return code;
   std::signal(SIGINT, OnSignal);
   std::signal(SIGTERM, OnSignal);
+  // The tracker is single-threaded by design (its speed figures are one
+  // thread's); keep OpenCV's filters from spreading over other cores.
+  cv::setNumThreads(1);
 
   int frames_done = 0, lost = 0, skipped = 0;
   try {

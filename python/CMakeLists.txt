@@ -48,3 +48,29 @@ add_test(NAME python.evaluate
   COMMAND ${MIMIC_PYTHON} ${MIMIC_PY_DIR}/test_evaluate.py
           --tmp ${CMAKE_CURRENT_BINARY_DIR}/tmp/evaluate)
 set_tests_properties(python.evaluate PROPERTIES TIMEOUT 60 LABELS python)
+
+# generate -> track -> evaluate. track.NAME runs mimic-track on the generated
+# sequence; eval.NAME compares it with the ground truth and fails above the
+# limits, set a little above what the tracker measures now (README) so that a
+# worse tracker fails: LIMITS are evaluate.py options.
+function(mimic_add_tracking name)
+  set(out ${CMAKE_BINARY_DIR}/tracks/${name})
+  add_test(NAME track.${name}
+    COMMAND $<TARGET_FILE:mimic-track> ${MIMIC_SEQUENCE_DIR}/${name} -o ${out} --quiet)
+  set_tests_properties(track.${name} PROPERTIES
+    FIXTURES_REQUIRED ${name}_sequence FIXTURES_SETUP ${name}_track TIMEOUT 300 LABELS track)
+  add_test(NAME eval.${name}
+    COMMAND ${MIMIC_PYTHON} ${MIMIC_PY_DIR}/evaluate.py ${out} --truth ${MIMIC_SEQUENCE_DIR}/${name}
+            --max-lost 0 ${ARGN})
+  set_tests_properties(eval.${name} PROPERTIES
+    FIXTURES_REQUIRED ${name}_track TIMEOUT 60 LABELS "python;track")
+endfunction()
+
+# The seed's benchmark: below the seed's own means and variances, with room
+# for nothing worse than today's figures.
+mimic_add_tracking(seed_arm
+  --max-mean shoulder=0.25 elbow=0.25 wrist=0.52
+  --max-var shoulder=0.003976 elbow=0.002582 wrist=0.009226)
+# Camera noise sigma = 2: every mean below 1 mm.
+mimic_add_tracking(wave_noisy --max-mean shoulder=0.3 elbow=0.4 wrist=0.85)
+mimic_add_tracking(reach_hand --max-mean shoulder=0.4 elbow=0.55 wrist=1.1 fingertips=2.6)

@@ -79,11 +79,6 @@ int PositiveInt(const yaml::Node& node) {
 
 }  // namespace
 
-bool Camera::HasDistortion() const {
-  return std::any_of(distortion.begin(), distortion.begin() + distortion_count,
-                     [](double d) { return d != 0.0; });
-}
-
 Eigen::Matrix3d Camera::Matrix() const {
   Eigen::Matrix3d k;
   k << fx, 0, cx, 0, fy, cy, 0, 0, 1;

@@ -130,8 +130,9 @@ FrameEstimate Tracker::Track(const cv::Mat& grey, int frame, double timestamp) {
                                                  model_.links[l].joint_in_parent);
   }
   const auto visibility_start = Clock::now();
-  cv::Mat depth, link_id;
-  renderer_.RenderDepth(model_, predicted, &depth, &link_id);
+  renderer_.RenderDepth(model_, predicted, &depth_, &link_id_);
+  const cv::Mat& depth = depth_;
+  const cv::Mat& link_id = link_id_;
   double ms_visibility = MsSince(visibility_start);
 
   FrameEstimate e;

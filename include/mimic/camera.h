@@ -27,7 +27,14 @@ struct Camera {
   std::array<double, 8> distortion{};
   int distortion_count = 0;
 
-  bool HasDistortion() const;
+  // Inline: Project asks it for every point, and all-zero coefficients (as
+  // many calibration files write them) should cost nothing.
+  bool HasDistortion() const {
+    for (int i = 0; i < distortion_count; ++i) {
+      if (distortion[i] != 0.0) return true;
+    }
+    return false;
+  }
   Eigen::Matrix3d Matrix() const;
   bool Contains(const Eigen::Vector2d& pixel, double margin = 0.0) const;
 
@@ -49,7 +56,7 @@ struct Camera {
   template <typename T>
   Vector2<T> Project(const Vector3<T>& point_in_cam) const {
     Vector2<T> n(point_in_cam.x() / point_in_cam.z(), point_in_cam.y() / point_in_cam.z());
-    if (distortion_count > 0) n = Distort(n);
+    if (HasDistortion()) n = Distort(n);
     return {T(fx) * n.x() + T(cx), T(fy) * n.y() + T(cy)};
   }
 

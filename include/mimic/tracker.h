@@ -84,6 +84,7 @@ class Tracker {
   std::vector<ObservationPoint> points_;
   std::vector<std::vector<int>> points_of_link_;
   ModelTexture texture_;
+  cv::Mat depth_, link_id_;  // visibility buffers, reused so frames do not fault in new pages
 };
 
 }  // namespace mimic

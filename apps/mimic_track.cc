@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <exception>
+#include <filesystem>
 #include <memory>
 #include <string>
 
@@ -123,6 +124,12 @@ int Parse(int argc, char** argv, Arguments* a) {
   }
   if (a->source.empty()) return UsageError("no SOURCE given");
   if (a->output.empty()) return UsageError("no output folder given (-o DIR)");
+  // A missing SOURCE is bad input, not a usage mistake (patterns name no file).
+  std::error_code ec;
+  if (a->source.find('%') == std::string::npos && !std::filesystem::exists(a->source, ec)) {
+    std::fprintf(stderr, "mimic-track: error: %s: no such file or folder\n", a->source.c_str());
+    return 1;
+  }
   const bool sequence = mimic::IsSequenceFolder(a->source);
   auto fill = [&](std::string* path, const char* name, const char* option) {
     if (!path->empty()) return true;

@@ -69,8 +69,18 @@ endfunction()
 # The seed's benchmark: below the seed's own means and variances, with room
 # for nothing worse than today's figures.
 mimic_add_tracking(seed_arm
-  --max-mean shoulder=0.25 elbow=0.25 wrist=0.52
-  --max-var shoulder=0.003976 elbow=0.002582 wrist=0.009226)
+  --max-mean shoulder=0.25 --max-mean elbow=0.25 --max-mean wrist=0.52
+  --max-var shoulder=0.003976 --max-var elbow=0.002582 --max-var wrist=0.009226)
 # Camera noise sigma = 2: every mean below 1 mm.
-mimic_add_tracking(wave_noisy --max-mean shoulder=0.3 elbow=0.4 wrist=0.85)
-mimic_add_tracking(reach_hand --max-mean shoulder=0.4 elbow=0.55 wrist=1.1 fingertips=2.6)
+mimic_add_tracking(wave_noisy --max-mean shoulder=0.3 --max-mean elbow=0.4 --max-mean wrist=0.85)
+mimic_add_tracking(reach_hand
+  --max-mean shoulder=0.4 --max-mean elbow=0.55 --max-mean wrist=1.1 --max-mean fingertips=2.6)
+
+# mimic-track's command line on a short seed_arm sequence it generates itself.
+add_test(NAME track.cli
+  COMMAND ${MIMIC_PYTHON} ${MIMIC_PY_DIR}/test_track_cli.py
+          --track $<TARGET_FILE:mimic-track>
+          --synth $<TARGET_FILE:mimic-synth>
+          --data ${MIMIC_DATA_DIR}
+          --tmp ${CMAKE_CURRENT_BINARY_DIR}/tmp/track_cli)
+set_tests_properties(track.cli PROPERTIES TIMEOUT 300 LABELS "python;track")

@@ -82,7 +82,9 @@ Articulation InitialArticulation(const Model& model, const Camera& camera, const
   const Link& root = model.links[0];
   auto pixel_of = [&](const std::string& joint) {
     const auto it = init.joint_pixels.find(joint);
-    if (it == init.joint_pixels.end()) throw Error(init.source_path + ": joints: no image position for '" + joint + "'");
+    if (it == init.joint_pixels.end()) {
+      throw Error(init.source_path + ": joints: no image position for '" + joint + "'");
+    }
     if (!AllFinite(it->second)) throw Error(init.source_path + ": joints: " + joint + ": not finite");
     return it->second;
   };
@@ -118,9 +120,18 @@ Articulation InitialArticulation(const Model& model, const Camera& camera, const
 
   // Children in depth-first order: each one's parent is already placed.
   for (size_t l = 1; l < model.links.size(); ++l) {
-    const std::string target = TargetJoint(model, static_cast<int>(l), init);
-    if (target.empty()) continue;  // nothing to point at: keep the rest orientation
     const Link& link = model.links[l];
+    const std::string target = TargetJoint(model, static_cast<int>(l), init);
+    if (target.empty()) {
+      // A leaf with no named end has nothing to point at: it keeps its rest
+      // orientation. A link with an end needs that end's pixel: guessing its
+      // direction would start the tracker far from the image.
+      if (!link.end_joint.empty() || !model.Children(static_cast<int>(l)).empty()) {
+        pixel_of(link.end_joint.empty() ? model.links[model.Children(static_cast<int>(l))[0]].joint
+                                        : link.end_joint);
+      }
+      continue;
+    }
     const ModelPose partial = ForwardKinematics(model, a);
     const Rigid3d& cam_from_link = partial.cam_from_link[l];
     const Eigen::Vector3d joint = cam_from_link.translation;

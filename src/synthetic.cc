@@ -17,6 +17,7 @@
 #include <thread>
 
 #include "mimic/error.h"
+#include "mimic/initialize.h"
 #include "yaml_io.h"
 
 namespace mimic {
@@ -386,24 +387,12 @@ GenerationReport GenerateSequence(const Scenario& scenario, const std::string& o
 
     // The tracker's input for the first frame: joint pixels and dimensions.
     const std::vector<std::vector<JointPosition>> track = ScenarioJointTrack(scenario);
-    {
-      yaml::Writer init((temp / "init.yaml").string());
-      init.fs() << "joints" << "[";
-      for (const JointPosition& j : track[0]) {
-        const Eigen::Vector2d uv = scenario.camera.Project(j.position_in_cam);
-        init.fs() << "{" << "name" << j.name << "u" << uv.x() << "v" << uv.y() << "}";
-      }
-      init.fs() << "]" << "links" << "[";
-      for (const Link& link : model.links) {
-        const LinkDimensions d = DimensionsOf(link);
-        init.fs() << "{" << "name" << link.name << "length" << d.length;
-        if (d.radius_proximal > 0) init.fs() << "radius_proximal" << d.radius_proximal;
-        if (d.radius_distal > 0) init.fs() << "radius_distal" << d.radius_distal;
-        init.fs() << "}";
-      }
-      init.fs() << "]";
-      init.Close();
+    InitData init;
+    for (const JointPosition& j : track[0]) {
+      init.joint_pixels[j.name] = scenario.camera.Project(j.position_in_cam);
     }
+    for (const Link& link : model.links) init.dimensions[link.name] = DimensionsOf(link);
+    SaveInit(init, (temp / "init.yaml").string());
     {
       yaml::Writer meta((temp / "sequence.yaml").string());
       meta.fs() << "name" << scenario.name << "frames" << scenario.frames << "fps" << scenario.fps

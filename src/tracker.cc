@@ -90,6 +90,7 @@ FrameEstimate Tracker::Initialise(const cv::Mat& grey, const InitData& init, dou
   last_motion_.assign(model_.links.size(), LinkMotion{});
   covariance_.assign(model_.links.size(), Eigen::Matrix<double, 6, 6>::Zero());
   FrameEstimate e = Record(0, timestamp, pose_);
+  e.motion.assign(model_.links.size(), LinkMotion{});  // exactly zero, as the contract says
   e.points = static_cast<int>(points_.size());
   e.ms_total = MsSince(start);
   return e;
@@ -97,6 +98,7 @@ FrameEstimate Tracker::Initialise(const cv::Mat& grey, const InitData& init, dou
 
 FrameEstimate Tracker::Skip(int frame, double timestamp, const std::string& why) {
   FrameEstimate e = Record(frame, timestamp, pose_);
+  e.motion.assign(model_.links.size(), LinkMotion{});
   e.status = TrackStatus::kSkipped;
   e.message = why;
   // The next frame is two steps from the last one: predict nothing.
@@ -220,10 +222,10 @@ FrameEstimate Tracker::Track(const cv::Mat& grey, int frame, double timestamp) {
   }
   bool finite = true;
   for (const Rigid3d& t : pose_.cam_from_link) finite = finite && t.rotation.allFinite() && t.translation.allFinite();
-  if (!finite) {
-    pose_ = previous;  // never carry a non-finite pose into the next frame
-    lost = "the estimate is not finite";
-  }
+  if (!finite) lost = "the estimate is not finite";
+  // A lost estimate is not trusted: the next frame starts from the last
+  // good pose, and the record reports that pose, never garbage.
+  if (!lost.empty()) pose_ = previous;
 
   const ModelPose before = previous;
   FrameEstimate record = Record(frame, timestamp, before);

@@ -2,7 +2,7 @@
 // link) as each frame finishes, flushed at once so an interrupted run leaves
 // complete, readable files; and an overlay of the model on the frames.
 //
-// Columns (README "Tracker output"):
+// Columns (README "mimic-track"):
 //   joints.csv  frame,joint,x,y,z,u,v
 //   motion.csv  frame,link,dtx,dty,dtz,drx,dry,drz
 //   poses.csv   frame,link,tx,ty,tz,rx,ry,rz

@@ -17,13 +17,13 @@ import re
 import shutil
 import subprocess
 import sys
-import tempfile
 import unittest
 
 import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import check_sequence  # noqa: E402
+import cli_testing  # noqa: E402
 import mimic_csv  # noqa: E402
 
 SYNTH = DATA = WORK = None  # set by main()
@@ -455,16 +455,8 @@ def main():
         parser.error(f"--synth {args.synth}: not an executable")
     if not os.path.isfile(os.path.join(DATA, "scenarios", "seed_arm.yaml")):
         parser.error(f"--data {args.data}: has no scenarios/seed_arm.yaml")
-    os.makedirs(args.tmp, exist_ok=True)
-    WORK = tempfile.mkdtemp(prefix="run-", dir=os.path.abspath(args.tmp))
-
-    result = unittest.main(argv=[sys.argv[0]] + rest, exit=False).result
-    ok = result.wasSuccessful() and result.testsRun > 0
-    if ok:
-        shutil.rmtree(WORK, ignore_errors=True)
-    else:
-        print(f"test files kept in {WORK}", file=sys.stderr)
-    return 0 if ok else 1
+    WORK = cli_testing.make_work_dir(args.tmp)
+    return cli_testing.run_unittests(WORK, rest)
 
 
 if __name__ == "__main__":

@@ -182,6 +182,13 @@ EstimateSummary EstimateLinkMotion(const ImagePyramid& frame,
     summary.message = "too few observation points";
     return summary;
   }
+  for (const PointObservation& p : points) {
+    if (!p.source || p.source->intensity.size() < size_t(frame.levels()) ||
+        p.source->gradient.size() < size_t(frame.levels())) {
+      summary.message = "observation points have fewer pyramid levels than the frame";
+      return summary;
+    }
+  }
   if (!estimate_translation) motion->translation.setZero();
 
   // Coarse to fine: each level starts where the coarser one ended.

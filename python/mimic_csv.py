@@ -35,18 +35,47 @@ class Schema(NamedTuple):
         return column != "frame" and column != self.key and column not in self.text
 
 
+# The column lists come from data/csv_columns.txt, the one definition the C++
+# writers are built from too: "FILE: REQUIRED | FURTHER". A file with further
+# columns accepts extra ones (the contract lets more follow).
+COLUMNS_FILE = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "data",
+                            "csv_columns.txt")
+
+
+def read_columns_file(path: str = COLUMNS_FILE) -> Dict[str, Tuple[Tuple[str, ...], Tuple[str, ...]]]:
+    """FILE -> (required columns, further columns) as data/csv_columns.txt defines them."""
+    defined = {}
+    with open(path, encoding="utf-8") as stream:
+        for line in stream:
+            line = line.strip()
+            if not line or line.startswith("#") or ":" not in line:
+                continue
+            name, columns = line.split(":", 1)
+            required, _, further = columns.partition("|")
+            split = lambda text: tuple(c.strip() for c in text.split(",") if c.strip())  # noqa: E731
+            defined[name.strip()] = (split(required), split(further))
+    return defined
+
+
+_DEFINED = read_columns_file()
+
+
+def _schema(name: str, key: Optional[str], text: Tuple[str, ...] = ()) -> Schema:
+    required, further = _DEFINED[name]
+    return Schema(name, required, key=key, text=text, extra=bool(further))
+
+
 # Positions in metres in the camera frame; more columns (image u,v in pixels,
 # ...) may follow, as the contract allows.
-JOINTS = Schema("joints.csv", ("frame", "joint", "x", "y", "z"), key="joint", extra=True)
+JOINTS = _schema("joints.csv", key="joint")
 # cam_from_link: translation (m) and rotation vector (rad).
-POSES = Schema("poses.csv", ("frame", "link", "tx", "ty", "tz", "rx", "ry", "rz"), key="link")
+POSES = _schema("poses.csv", key="link")
 # Each link's motion from frame k-1 to k (zero at frame 0): dT (m), dR (rad).
-MOTION = Schema("motion.csv", ("frame", "link", "dtx", "dty", "dtz", "drx", "dry", "drz"),
-                key="link")
+MOTION = _schema("motion.csv", key="link")
 # The tracker's per-frame record: status (STATUSES) first, then any numeric
 # columns it measures (ms, iterations, points, residual_rms, ...); `message`
 # (why a frame was lost or skipped) is text.
-STATS = Schema("stats.csv", ("frame", "status"), key=None, text=("status", "message"), extra=True)
+STATS = _schema("stats.csv", key=None, text=("status", "message"))
 # ok: tracked; lost: the tracker reports having lost the target; skipped:
 # deliberately not processed (so joints.csv may have no row for it).
 STATUSES = ("ok", "lost", "skipped")
@@ -226,6 +255,30 @@ def read_stats(path: str) -> Table:
             raise CsvError(f"{path}: frame {int(frame)}: column 'status': '{status}' is not "
                            f"one of {', '.join(STATUSES)}")
     return table
+
+
+# The robot's joint angles the tracker retargets the arm onto: one row per
+# frame and robot joint, angle in radians.
+ROBOT_JOINTS = _schema("robot_joints.csv", key="joint")
+SCHEMAS[ROBOT_JOINTS.name] = ROBOT_JOINTS
+
+
+class RobotJointTrack(NamedTuple):
+    """robot_joints.csv as tracks: frames (F,) ints; angles: joint -> (F,) radians,
+    joints in order of first appearance."""
+    frames: np.ndarray
+    angles: Dict[str, np.ndarray]
+
+
+def read_robot_joints(path: str) -> RobotJointTrack:
+    """Reads robot_joints.csv (ROBOT_JOINTS) into one track per robot joint; every
+    joint needs a row in every frame. Raises CsvError, or OSError."""
+    table = read_csv(path, ROBOT_JOINTS)
+    if len(table) == 0:
+        raise CsvError(f"{path}: no rows after the header")
+    frames, rows = per_key_rows(table)
+    angle = table.numeric["angle"]
+    return RobotJointTrack(frames, {joint: angle[index] for joint, index in rows.items()})
 
 
 def schema_for(path: str) -> Schema:

@@ -168,6 +168,23 @@ class MimicCsvTest(unittest.TestCase):
         self.assertCsvError(bad, "line 3", "frame 0 repeated",
                             reader=lambda p: mimic_csv.read_csv(p, schema))
 
+    def test_schemas_are_the_shared_definition(self):
+        # data/csv_columns.txt is what the C++ writers are generated from
+        # (tests/test_csv_columns.cc checks that side): the same columns here.
+        defined = mimic_csv.read_columns_file()
+        self.assertEqual(set(defined), set(mimic_csv.SCHEMAS))
+        for name, (required, further) in defined.items():
+            schema = mimic_csv.SCHEMAS[name]
+            self.assertEqual(schema.columns, required, name)
+            self.assertEqual(schema.extra, bool(further), name)
+        # What a tracker writes, header and all, reads back.
+        header = ",".join(defined["stats.csv"][0] + defined["stats.csv"][1])
+        path = self.write("stats.csv", header + "\n0,ok,0,1.5,0.1,0.2,1.2,3,100,0.5,\n"
+                          "1,lost,0.033,2,0.1,0.2,1.7,4,9,31,forearm: 9 observation points\n")
+        table = mimic_csv.read_stats(path)
+        self.assertEqual(list(table["status"]), ["ok", "lost"])
+        self.assertEqual(table["message"][1], "forearm: 9 observation points")
+
     def test_command_line(self):
         good = self.write("joints.csv", GOOD_JOINTS)
         bad = self.write("poses.csv", "frame,link,tx\n")

@@ -16,6 +16,7 @@
 #include <set>
 #include <thread>
 
+#include "mimic/csv_columns.h"
 #include "mimic/error.h"
 #include "mimic/initialize.h"
 #include "yaml_io.h"
@@ -405,9 +406,9 @@ GenerationReport GenerateSequence(const Scenario& scenario, const std::string& o
     const std::string poses_path = (temp / "ground_truth" / "poses.csv").string();
     const std::string motion_path = (temp / "ground_truth" / "motion.csv").string();
     std::ofstream joints(joints_path), poses(poses_path), motion(motion_path);
-    WriteCsvHeader(joints, "frame,joint,x,y,z,u,v", joints_path);
-    WriteCsvHeader(poses, "frame,link,tx,ty,tz,rx,ry,rz", poses_path);
-    WriteCsvHeader(motion, "frame,link,dtx,dty,dtz,drx,dry,drz", motion_path);
+    WriteCsvHeader(joints, CsvColumns("joints.csv"), joints_path);
+    WriteCsvHeader(poses, CsvColumns("poses.csv"), poses_path);
+    WriteCsvHeader(motion, CsvColumns("motion.csv"), motion_path);
 
     ModelPose previous;
     for (int k = 0; k < scenario.frames; ++k) {

@@ -1,0 +1,68 @@
+// The CSV columns are defined once, in data/csv_columns.txt: the generated
+// header must match it, and what the writers write must be it.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <regex>
+
+#include "mimic/csv_columns.h"
+#include "mimic/writers.h"
+
+namespace mimic {
+namespace {
+
+std::map<std::string, std::string> ReadColumnsFile() {
+  std::ifstream in(std::string(MIMIC_DATA_DIR) + "/csv_columns.txt");
+  std::map<std::string, std::string> columns;
+  const std::regex line_pattern(R"(^([a-z_]+\.csv):\s*(.*?)\s*$)");
+  for (std::string line; std::getline(in, line);) {
+    std::smatch m;
+    if (!std::regex_match(line, m, line_pattern)) continue;
+    columns[m[1]] = std::regex_replace(std::string(m[2]), std::regex(R"(\s*\|\s*)"), ",");
+  }
+  return columns;
+}
+
+std::string FirstLine(const std::string& path) {
+  std::ifstream in(path);
+  std::string line;
+  std::getline(in, line);
+  return line;
+}
+
+TEST(CsvColumns, GeneratedHeaderMatchesTheDefinition) {
+  const std::map<std::string, std::string> defined = ReadColumnsFile();
+  ASSERT_GE(defined.size(), 5u);
+  for (const auto& [file, columns] : defined) {
+    ASSERT_NE(CsvColumns(file), nullptr) << file;
+    EXPECT_EQ(columns, CsvColumns(file)) << file;
+  }
+  EXPECT_EQ(CsvColumns("nonsense.csv"), nullptr);
+}
+
+TEST(CsvColumns, WritersWriteTheDefinedHeaders) {
+  const std::map<std::string, std::string> defined = ReadColumnsFile();
+  const std::string dir = std::string(MIMIC_TEST_TMP_DIR) + "/csv_columns";
+  std::filesystem::remove_all(dir);
+  Model model;
+  Link link;
+  link.name = "a";
+  link.joint = "j";
+  link.length = 1;
+  model.links.push_back(link);
+  Camera camera;
+  camera.width = camera.height = 10;
+  camera.fx = camera.fy = 10;
+  {
+    TrackWriter writer(dir, model, camera);
+    RobotJointsWriter robot(dir);
+  }
+  for (const char* file : {"joints.csv", "motion.csv", "poses.csv", "stats.csv", "robot_joints.csv"}) {
+    EXPECT_EQ(FirstLine(dir + "/" + file), defined.at(file)) << file;
+  }
+}
+
+}  // namespace
+}  // namespace mimic

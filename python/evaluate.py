@@ -92,14 +92,11 @@ def _frame_list(frames) -> str:
     return shown + (", ..." if len(frames) > MAX_FRAMES_LISTED else "")
 
 
-def evaluate(track_dir: str, truth_dir: str) -> Evaluation:
-    """Reads and compares the files. Raises mimic_csv.CsvError, InputError or OSError."""
-    truth_path = os.path.join(truth_dir, "ground_truth", "joints.csv")
-    track_path = os.path.join(track_dir, "joints.csv")
-    stats_path = os.path.join(track_dir, "stats.csv")
-    truth = mimic_csv.read_joints(truth_path)
-    track = mimic_csv.read_joints(track_path)
-
+def match_truth(track: mimic_csv.JointTrack, truth: mimic_csv.JointTrack,
+                track_path: str, truth_path: str) -> np.ndarray:
+    """The ground truth's row of each of the tracker's frames (an index into
+    truth.frames, one per track.frames). Raises InputError unless both name the
+    same joints and every tracker frame is in the truth."""
     if set(track.positions) != set(truth.positions):
         absent = [j for j in truth.positions if j not in track.positions]
         extra = [j for j in track.positions if j not in truth.positions]
@@ -112,6 +109,17 @@ def evaluate(track_dir: str, truth_dir: str) -> Evaluation:
     if unknown.size:
         raise InputError(f"{track_path}: frame {int(unknown[0])} is not in {truth_path} "
                          f"({unknown.size} such frames)")
+    return np.searchsorted(truth.frames, track.frames)  # both sorted, track's a subset
+
+
+def evaluate(track_dir: str, truth_dir: str) -> Evaluation:
+    """Reads and compares the files. Raises mimic_csv.CsvError, InputError or OSError."""
+    truth_path = os.path.join(truth_dir, "ground_truth", "joints.csv")
+    track_path = os.path.join(track_dir, "joints.csv")
+    stats_path = os.path.join(track_dir, "stats.csv")
+    truth = mimic_csv.read_joints(truth_path)
+    track = mimic_csv.read_joints(track_path)
+    rows = match_truth(track, truth, track_path, truth_path)
 
     lost = None
     skipped_by_tracker = np.zeros(0, dtype=np.int64)
@@ -128,7 +136,6 @@ def evaluate(track_dir: str, truth_dir: str) -> Evaluation:
 
     absent_frames = np.setdiff1d(truth.frames, track.frames)
     excused = np.isin(absent_frames, skipped_by_tracker)
-    rows = np.searchsorted(truth.frames, track.frames)  # both sorted, track's a subset
     joints = [joint_error(joint, track.positions[joint], truth.positions[joint][rows])
               for joint in truth.positions]
     return Evaluation(track_path, truth_path, joints, len(truth.frames), len(track.frames),

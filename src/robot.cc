@@ -1,0 +1,708 @@
+#include "mimic/robot.h"
+
+#include <ceres/ceres.h>
+#include <console_bridge/console.h>
+#include <urdf_parser/urdf_parser.h>
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <limits>
+#include <mutex>
+#include <sstream>
+#include <tuple>
+#include <utility>
+
+#include "mimic/error.h"
+
+namespace mimic {
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+std::string OneLine(std::string text) {
+  std::replace(text.begin(), text.end(), '\n', ' ');
+  while (!text.empty() && text.back() == ' ') text.pop_back();
+  return text;
+}
+
+// ---------------------------------------------------------------------------
+// Reading the URDF
+
+// urdfdom says why it refuses a file only through console_bridge: keep its
+// first error for the one-line message, and keep its chatter off stderr.
+class LogCapture : public console_bridge::OutputHandler {
+ public:
+  void log(const std::string& text, console_bridge::LogLevel level, const char* /*file*/,
+           int /*line*/) override {
+    if (level >= console_bridge::CONSOLE_BRIDGE_LOG_ERROR && first_error.empty()) {
+      first_error = text;
+    }
+  }
+  std::string first_error;
+};
+
+urdf::ModelInterfaceSharedPtr ParseUrdf(const std::string& path) {
+  std::error_code error;
+  if (!std::filesystem::exists(path, error)) throw Error(path + ": no such file");
+  std::ifstream in(path);
+  std::stringstream text;
+  text << in.rdbuf();
+  if (!in || text.str().empty()) throw Error(path + ": cannot read it");
+
+  // The output handler is global: one parse at a time swaps it.
+  static std::mutex mutex;
+  const std::lock_guard<std::mutex> lock(mutex);
+  console_bridge::OutputHandler* const previous = console_bridge::getOutputHandler();
+  LogCapture capture;
+  console_bridge::useOutputHandler(&capture);
+  urdf::ModelInterfaceSharedPtr model;
+  std::string why;
+  try {
+    model = urdf::parseURDF(text.str());
+  } catch (const std::exception& e) {  // parseURDF catches most, not all
+    why = e.what();
+  }
+  console_bridge::useOutputHandler(previous);
+  if (!model) {
+    if (why.empty()) why = capture.first_error.empty() ? "unknown error" : capture.first_error;
+    throw Error(path + ": not a valid URDF: " + OneLine(why));
+  }
+  return model;
+}
+
+Rigid3d ToRigid(const urdf::Pose& pose, const std::string& where) {
+  // urdfdom stores the rpy as the quaternion of Rz(yaw) Ry(pitch) Rx(roll).
+  const Eigen::Quaterniond q(pose.rotation.w, pose.rotation.x, pose.rotation.y, pose.rotation.z);
+  const Eigen::Vector3d t(pose.position.x, pose.position.y, pose.position.z);
+  if (!q.coeffs().allFinite() || !t.allFinite() || q.norm() < 1e-9) {
+    throw Error(where + ": origin is not finite");
+  }
+  return Rigid3d(q.normalized().toRotationMatrix(), t);
+}
+
+// `package://PKG/rest` is `<urdf folder>/rest`: the layout of
+// ../shared/robots/r2, which ships its package's folder as the URDF's folder.
+std::string ResolveMesh(const std::string& name, const std::filesystem::path& urdf_dir) {
+  const std::string package = "package://", file = "file://";
+  if (name.rfind(package, 0) == 0) {
+    const size_t slash = name.find('/', package.size());
+    const std::string rest = slash == std::string::npos ? "" : name.substr(slash + 1);
+    return (urdf_dir / rest).lexically_normal().string();
+  }
+  if (name.rfind(file, 0) == 0) return name.substr(file.size());
+  const std::filesystem::path p(name);
+  return (p.is_absolute() ? p : (urdf_dir / p)).lexically_normal().string();
+}
+
+void Shift(double dz, TriangleMesh* mesh) {
+  for (Eigen::Vector3d& v : mesh->vertices) v.z() += dz;
+}
+
+// An axis-aligned box centred on the origin: four vertices per face so the
+// normals are the faces'.
+TriangleMesh MakeBox(const Eigen::Vector3d& size) {
+  TriangleMesh mesh;
+  const Eigen::Vector3d h = 0.5 * size;
+  for (int axis = 0; axis < 3; ++axis) {
+    for (const double sign : {1.0, -1.0}) {
+      Eigen::Vector3d n = Eigen::Vector3d::Zero();
+      n[axis] = sign;
+      // u x v = n, so (0, 1, 2), (0, 2, 3) are counter-clockwise from outside.
+      Eigen::Vector3d u = Eigen::Vector3d::Zero(), v = Eigen::Vector3d::Zero();
+      u[(axis + 1) % 3] = 1;
+      v[(axis + 2) % 3] = 1;
+      if (sign < 0) std::swap(u, v);
+      const Eigen::Vector3d c = n.cwiseProduct(h);
+      const Eigen::Vector3d du = u.cwiseProduct(h), dv = v.cwiseProduct(h);
+      const int base = static_cast<int>(mesh.vertices.size());
+      const double corners[4][2] = {{-1, -1}, {1, -1}, {1, 1}, {-1, 1}};
+      for (const auto& k : corners) {
+        mesh.vertices.push_back(c + k[0] * du + k[1] * dv);
+        mesh.normals.push_back(n);
+        mesh.uvs.emplace_back(0.5 * (k[0] + 1), 0.5 * (k[1] + 1));
+      }
+      mesh.triangles.emplace_back(base, base + 1, base + 2);
+      mesh.triangles.emplace_back(base, base + 2, base + 3);
+    }
+  }
+  return mesh;
+}
+
+bool Positive(double x) { return std::isfinite(x) && x > 0; }
+
+// A visual's mesh. Cylinders and spheres are the limb primitives, centred as
+// URDF centres them (a cylinder's axis is z, from -length/2 to +length/2).
+TriangleMesh VisualMesh(const urdf::Geometry& geometry, const std::filesystem::path& urdf_dir,
+                        const std::string& where, std::map<std::string, TriangleMesh>* cache,
+                        std::string* mesh_file) {
+  switch (geometry.type) {
+    case urdf::Geometry::BOX: {
+      const auto& box = static_cast<const urdf::Box&>(geometry);
+      const Eigen::Vector3d size(box.dim.x, box.dim.y, box.dim.z);
+      if (!Positive(size.minCoeff())) throw Error(where + ": box size must be positive");
+      return MakeBox(size);
+    }
+    case urdf::Geometry::CYLINDER: {
+      const auto& cylinder = static_cast<const urdf::Cylinder&>(geometry);
+      if (!Positive(cylinder.length) || !Positive(cylinder.radius)) {
+        throw Error(where + ": cylinder length and radius must be positive");
+      }
+      TriangleMesh mesh = MakeTruncatedCone(cylinder.length, cylinder.radius, cylinder.radius);
+      Shift(-0.5 * cylinder.length, &mesh);
+      return mesh;
+    }
+    case urdf::Geometry::SPHERE: {
+      const double r = static_cast<const urdf::Sphere&>(geometry).radius;
+      if (!Positive(r)) throw Error(where + ": sphere radius must be positive");
+      TriangleMesh mesh = MakeEllipsoid(2 * r, r, r);
+      Shift(-r, &mesh);
+      return mesh;
+    }
+    case urdf::Geometry::MESH: {
+      const auto& file = static_cast<const urdf::Mesh&>(geometry);
+      *mesh_file = ResolveMesh(file.filename, urdf_dir);
+      // Absent files are tolerated: R2's description names leg meshes that
+      // its distribution leaves out, and the rest of the robot is still
+      // worth showing. A file that exists but does not load is an error.
+      std::error_code error;
+      if (!std::filesystem::exists(*mesh_file, error)) return {};
+      auto it = cache->find(*mesh_file);
+      if (it == cache->end()) {
+        try {
+          it = cache->emplace(*mesh_file, LoadMesh(*mesh_file)).first;
+        } catch (const Error& e) {
+          throw Error(where + ": " + e.what());
+        }
+      }
+      TriangleMesh mesh = it->second;
+      const Eigen::Vector3d scale(file.scale.x, file.scale.y, file.scale.z);
+      if (!scale.allFinite() || scale.cwiseAbs().minCoeff() == 0) {
+        throw Error(where + ": mesh scale must be finite and non-zero");
+      }
+      if (scale != Eigen::Vector3d::Ones()) mesh.Scale(scale);
+      return mesh;
+    }
+  }
+  return {};
+}
+
+RobotJoint ToJoint(const urdf::Joint& joint, const std::string& where) {
+  RobotJoint out;
+  out.name = joint.name;
+  out.parent_link = joint.parent_link_name;
+  out.child_link = joint.child_link_name;
+  out.parent_from_joint = ToRigid(joint.parent_to_joint_origin_transform, where);
+  out.revolute = joint.type == urdf::Joint::REVOLUTE || joint.type == urdf::Joint::CONTINUOUS;
+  if (!out.revolute) return out;  // prismatic, planar, floating: held fixed
+  const Eigen::Vector3d axis(joint.axis.x, joint.axis.y, joint.axis.z);
+  if (!axis.allFinite() || axis.norm() < 1e-12) throw Error(where + ": axis is zero");
+  out.axis = axis.normalized();
+  if (joint.type == urdf::Joint::CONTINUOUS) {
+    out.lower = -kInf;
+    out.upper = kInf;
+    return out;
+  }
+  if (!joint.limits) throw Error(where + ": a revolute joint needs <limit>");
+  out.lower = joint.limits->lower;
+  out.upper = joint.limits->upper;
+  if (std::isnan(out.lower) || std::isnan(out.upper) || out.lower > out.upper) {
+    throw Error(where + ": limit lower must not exceed upper");
+  }
+  return out;
+}
+
+// ---------------------------------------------------------------------------
+// Retargeting
+
+// Rotates `v` by `angle` about the unit `axis` (Rodrigues' formula, exact at
+// every angle, so Jets see the true derivative at 0 too).
+template <typename T>
+Vector3<T> RotateAbout(const Eigen::Vector3d& axis, const T& angle, const Vector3<T>& v) {
+  using std::cos;
+  using std::sin;
+  const Vector3<T> a = axis.cast<T>();
+  const T c = cos(angle);
+  return v * c + a.cross(v) * sin(angle) + a * (a.dot(v) * (T(1) - c));
+}
+
+// The fixed origin of one joint on the way from the arm's base to a link,
+// then its rotation by parameter `index` (-1: a fixed joint, or a joint
+// outside the arm held at `angle`).
+struct ChainStep {
+  Rigid3d parent_from_joint;
+  Eigen::Vector3d axis = Eigen::Vector3d::UnitZ();
+  int index = -1;
+  double angle = 0;
+};
+using Chain = std::vector<ChainStep>;
+
+// The origin of the chain's last link in the base link,
+// t_1 + R_1 A_1 (t_2 + R_2 A_2 (... t_n)), from the inside out: matrix-vector
+// products only, which keeps the Jacobian cheap.
+template <typename T>
+Vector3<T> ChainOrigin(const Chain& chain, const T* q) {
+  Vector3<T> v = Vector3<T>::Zero();
+  for (size_t k = chain.size(); k-- > 0;) {
+    const ChainStep& step = chain[k];
+    if (k + 1 < chain.size()) {  // the last joint's own rotation does not move its origin
+      if (step.index >= 0) {
+        v = RotateAbout(step.axis, q[step.index], v);
+      } else if (step.angle != 0) {
+        v = RotateAbout(step.axis, T(step.angle), v);
+      }
+    }
+    v = step.parent_from_joint.rotation.cast<T>() * v +
+        step.parent_from_joint.translation.cast<T>();
+  }
+  return v;
+}
+
+struct ArmChains {
+  Chain shoulder, elbow, wrist;
+};
+
+template <typename T>
+Vector3<T> Unit(const Vector3<T>& v) {
+  using std::sqrt;
+  return v / sqrt(v.squaredNorm());
+}
+
+// Residuals: robot minus person unit directions of the upper arm and the
+// forearm, then continuity_weight * (q - previous).
+struct RetargetCost {
+  const ArmChains* chains;
+  Eigen::Vector3d upper_arm, forearm;  // unit, base link
+  std::vector<double> previous;
+  double weight;
+
+  // One parameter block per joint, so that Solve can hold one constant.
+  template <typename T>
+  bool operator()(T const* const* parameters, T* residuals) const {
+    std::vector<T> angles(previous.size());
+    for (size_t i = 0; i < angles.size(); ++i) angles[i] = parameters[i][0];
+    const T* q = angles.data();
+    const Vector3<T> s = ChainOrigin(chains->shoulder, q);
+    const Vector3<T> e = ChainOrigin(chains->elbow, q);
+    const Vector3<T> w = ChainOrigin(chains->wrist, q);
+    const Vector3<T> u = Unit<T>(e - s), f = Unit<T>(w - e);
+    for (int i = 0; i < 3; ++i) {
+      residuals[i] = u[i] - upper_arm[i];
+      residuals[3 + i] = f[i] - forearm[i];
+    }
+    for (size_t i = 0; i < previous.size(); ++i) {
+      residuals[6 + i] = weight * (q[i] - previous[i]);
+    }
+    return true;
+  }
+
+  double Cost(const std::vector<double>& q) const {
+    const Eigen::Vector3d s = ChainOrigin(chains->shoulder, q.data());
+    const Eigen::Vector3d e = ChainOrigin(chains->elbow, q.data());
+    const Eigen::Vector3d w = ChainOrigin(chains->wrist, q.data());
+    double cost = ((e - s).normalized() - upper_arm).squaredNorm() +
+                  ((w - e).normalized() - forearm).squaredNorm();
+    for (size_t i = 0; i < q.size(); ++i) cost += std::pow(weight * (q[i] - previous[i]), 2);
+    return cost;
+  }
+};
+
+double Angle(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+  return std::atan2(a.cross(b).norm(), a.dot(b));
+}
+
+// The joints from `base` down to `link`, outermost last.
+Chain ChainTo(const Robot& robot, const std::string& base, const std::string& link,
+              const std::vector<std::string>& arm_joints, const Posture& previous) {
+  Chain chain;
+  std::string at = link;
+  while (at != base) {
+    const auto joint = std::find_if(robot.joints.begin(), robot.joints.end(),
+                                    [&](const RobotJoint& j) { return j.child_link == at; });
+    if (joint == robot.joints.end()) {
+      throw Error("robot '" + robot.name + "': arm link '" + link +
+                  "' is not below the arm's base link '" + base + "'");
+    }
+    ChainStep step;
+    step.parent_from_joint = joint->parent_from_joint;
+    if (joint->revolute) {
+      step.axis = joint->axis;
+      const auto in_arm = std::find(arm_joints.begin(), arm_joints.end(), joint->name);
+      if (in_arm != arm_joints.end()) {
+        step.index = static_cast<int>(in_arm - arm_joints.begin());
+      } else if (const auto it = previous.find(joint->name);
+                 it != previous.end() && std::isfinite(it->second)) {
+        step.angle = it->second;
+      }
+    }
+    chain.push_back(step);
+    at = joint->parent_link;
+  }
+  std::reverse(chain.begin(), chain.end());
+  return chain;
+}
+
+struct Solution {
+  std::vector<double> q;
+  double cost = kInf;
+  bool converged = false;
+};
+
+// Bounded least squares from `start`. Ceres projects its steps onto the
+// bounds, which can stall a few hundredths of cost short of the minimum when
+// a joint presses against its limit; so joints at a limit with the gradient
+// pushing outwards are then held there and the rest solved again (an active
+// set, at most three rounds).
+Solution Solve(const RetargetCost& cost, const std::vector<double>& start,
+               const std::vector<double>& lower, const std::vector<double>& upper,
+               int max_iterations) {
+  Solution out;
+  out.q = start;
+  const int n = static_cast<int>(start.size());
+  auto* function = new ceres::DynamicAutoDiffCostFunction<RetargetCost, 8>(new RetargetCost(cost));
+  std::vector<double*> blocks;
+  for (int i = 0; i < n; ++i) {
+    function->AddParameterBlock(1);
+    blocks.push_back(&out.q[i]);
+  }
+  function->SetNumResiduals(6 + n);
+  ceres::Problem problem;
+  problem.AddResidualBlock(function, nullptr, blocks);
+  for (int i = 0; i < n; ++i) {
+    if (std::isfinite(lower[i])) problem.SetParameterLowerBound(blocks[i], 0, lower[i]);
+    if (std::isfinite(upper[i])) problem.SetParameterUpperBound(blocks[i], 0, upper[i]);
+  }
+  ceres::Solver::Options options;
+  options.linear_solver_type = ceres::DENSE_QR;
+  options.max_num_iterations = std::max(1, max_iterations);
+  // Steps below 1e-8 rad, relative cost decrease below 1e-10: far below
+  // what a robot joint resolves; tighter only creeps at singular postures.
+  options.function_tolerance = 1e-10;
+  options.gradient_tolerance = 1e-10;
+  options.parameter_tolerance = 1e-8;
+  options.logging_type = ceres::SILENT;
+  options.num_threads = 1;
+  ceres::Solver::Summary summary;
+  ceres::Solve(options, &problem, &summary);
+  std::vector<bool> held(n, false);
+  for (int round = 0; round < 3 && summary.IsSolutionUsable(); ++round) {
+    ceres::Problem::EvaluateOptions evaluate;
+    evaluate.parameter_blocks = blocks;
+    std::vector<double> gradient;
+    problem.Evaluate(evaluate, nullptr, nullptr, &gradient, nullptr);
+    bool more = false;
+    for (int i = 0; i < n; ++i) {
+      const bool push_down = out.q[i] <= lower[i] + 1e-12 && gradient[i] > 0;
+      const bool push_up = out.q[i] >= upper[i] - 1e-12 && gradient[i] < 0;
+      if (!held[i] && (push_down || push_up)) {
+        problem.SetParameterBlockConstant(blocks[i]);
+        held[i] = more = true;
+      }
+    }
+    if (!more || std::all_of(held.begin(), held.end(), [](bool h) { return h; })) break;
+    ceres::Solve(options, &problem, &summary);
+  }
+  bool finite = true;
+  for (int i = 0; i < n; ++i) {
+    finite = finite && std::isfinite(out.q[i]);
+    out.q[i] = std::clamp(out.q[i], lower[i], upper[i]);  // Ceres keeps them; rounding aside
+  }
+  if (!summary.IsSolutionUsable() || !finite) {
+    out.q = start;
+    return out;
+  }
+  out.cost = cost.Cost(out.q);
+  out.converged = summary.termination_type == ceres::CONVERGENCE;
+  return out;
+}
+
+// The `count` lowest-cost postures of a coarse grid, with their costs,
+// lowest first. The grid spans the joints that move the elbow or wrist
+// (found by trying them at a few postures: a joint may move nothing at one,
+// as a shoulder yaw with the elbow straight); the others stay at `start`.
+// About 1000 evaluations.
+std::vector<std::pair<double, std::vector<double>>> GridSeeds(
+    const RetargetCost& cost, const ArmChains& chains, const std::vector<double>& start,
+    const std::vector<double>& lower, const std::vector<double>& upper, size_t count) {
+  const int n = static_cast<int>(start.size());
+  const auto range = [&](int i) {
+    return std::make_pair(std::isfinite(lower[i]) ? lower[i] : -M_PI,
+                          std::isfinite(upper[i]) ? upper[i] : M_PI);
+  };
+  std::vector<std::vector<double>> probes = {start, start, start};
+  for (int i = 0; i < n; ++i) {
+    const auto [lo, hi] = range(i);
+    probes[1][i] = lo + 0.5 * (hi - lo);
+    probes[2][i] = lo + 0.3 * (hi - lo);
+  }
+  std::vector<int> moving;
+  for (int i = 0; i < n; ++i) {
+    bool moves = false;
+    for (const std::vector<double>& probe : probes) {
+      std::vector<double> q = probe;
+      q[i] += 0.3;
+      moves =
+          moves ||
+          (ChainOrigin(chains.elbow, q.data()) - ChainOrigin(chains.elbow, probe.data())).norm() +
+                  (ChainOrigin(chains.wrist, q.data()) - ChainOrigin(chains.wrist, probe.data()))
+                      .norm() >
+              1e-9;
+    }
+    if (moves) moving.push_back(i);
+  }
+  const int m = static_cast<int>(moving.size());
+  if (m == 0) return {};
+  const int steps = std::clamp(static_cast<int>(std::pow(1000.0, 1.0 / m)), 2, 5);
+  std::vector<std::pair<double, std::vector<double>>> grid;
+  std::vector<int> k(m, 0);
+  for (bool more = true; more;) {
+    std::vector<double> q = start;
+    for (int a = 0; a < m; ++a) {
+      const auto [lo, hi] = range(moving[a]);
+      q[moving[a]] = lo + (k[a] + 0.5) / steps * (hi - lo);
+    }
+    grid.emplace_back(cost.Cost(q), q);
+    more = false;
+    for (int a = 0; a < m && !more; ++a) {
+      more = ++k[a] < steps;
+      if (!more) k[a] = 0;
+    }
+  }
+  // Lowest first, but apart: neighbours of a chosen point mostly fall into
+  // its basin, so a seed must differ from every chosen one by two grid steps
+  // in some joint.
+  std::sort(grid.begin(), grid.end(),
+            [](const auto& a, const auto& b) { return a.first < b.first; });
+  std::vector<std::pair<double, std::vector<double>>> seeds;
+  for (const auto& candidate : grid) {
+    if (seeds.size() >= count) break;
+    const bool apart = std::all_of(seeds.begin(), seeds.end(), [&](const auto& chosen) {
+      for (const int i : moving) {
+        const auto [lo, hi] = range(i);
+        if (std::abs(candidate.second[i] - chosen.second[i]) > 1.5 * (hi - lo) / steps) {
+          return true;
+        }
+      }
+      return false;
+    });
+    if (apart) seeds.push_back(candidate);
+  }
+  return seeds;
+}
+
+}  // namespace
+
+int Robot::JointIndex(const std::string& joint_name) const {
+  for (size_t i = 0; i < joints.size(); ++i) {
+    if (joints[i].name == joint_name) return static_cast<int>(i);
+  }
+  return -1;
+}
+
+Robot LoadRobot(const std::string& urdf_path, bool load_meshes) {
+  const urdf::ModelInterfaceSharedPtr model = ParseUrdf(urdf_path);
+  const std::filesystem::path urdf_dir = std::filesystem::path(urdf_path).parent_path();
+  Robot robot;
+  robot.name = model->getName();
+  const urdf::LinkConstSharedPtr root = model->getRoot();
+  if (!root) throw Error(urdf_path + ": has no root link");
+  robot.root_link = root->name;
+
+  std::map<std::string, TriangleMesh> cache;  // R2's 20 fingers share 3 files
+  // Depth first from the root, so that parents come before children.
+  std::function<void(const urdf::Link&)> visit = [&](const urdf::Link& link) {
+    for (size_t v = 0; v < link.visual_array.size(); ++v) {
+      const urdf::Visual& visual = *link.visual_array[v];
+      if (!visual.geometry) continue;
+      const std::string where =
+          urdf_path + ": link '" + link.name + "' visual " + std::to_string(v);
+      RobotVisual out;
+      out.link = link.name;
+      out.link_from_visual = ToRigid(visual.origin, where);
+      if (load_meshes || visual.geometry->type != urdf::Geometry::MESH) {
+        out.mesh = VisualMesh(*visual.geometry, urdf_dir, where, &cache, &out.mesh_file);
+      } else {
+        out.mesh_file =
+            ResolveMesh(static_cast<const urdf::Mesh&>(*visual.geometry).filename, urdf_dir);
+      }
+      // A texture-only material has urdfdom's default black: keep ours.
+      if (const urdf::MaterialSharedPtr& m = visual.material) {
+        const urdf::Color& c = m->color;
+        if (m->texture_filename.empty() || c.r > 0 || c.g > 0 || c.b > 0) {
+          out.color = Eigen::Vector3d(c.b, c.g, c.r);
+        }
+      }
+      robot.visuals.push_back(std::move(out));
+    }
+    for (const urdf::JointSharedPtr& joint : link.child_joints) {
+      robot.joints.push_back(ToJoint(*joint, urdf_path + ": joint '" + joint->name + "'"));
+      const urdf::LinkConstSharedPtr child = model->getLink(joint->child_link_name);
+      if (child) visit(*child);
+    }
+  };
+  visit(*root);
+  return robot;
+}
+
+std::map<std::string, Rigid3d> RobotForwardKinematics(const Robot& robot, const Posture& posture) {
+  std::map<std::string, Rigid3d> base_from_link;
+  base_from_link[robot.root_link] = Rigid3d();
+  for (const RobotJoint& joint : robot.joints) {
+    const auto parent = base_from_link.find(joint.parent_link);
+    if (parent == base_from_link.end()) {
+      throw Error("robot '" + robot.name + "': joint '" + joint.name +
+                  "' comes before its parent link '" + joint.parent_link + "'");
+    }
+    Rigid3d base_from_child = parent->second * joint.parent_from_joint;
+    if (joint.revolute) {
+      const auto angle = posture.find(joint.name);
+      if (angle != posture.end() && angle->second != 0) {
+        base_from_child.rotation *= Eigen::AngleAxisd(angle->second, joint.axis).toRotationMatrix();
+      }
+    }
+    base_from_link[joint.child_link] = base_from_child;
+  }
+  return base_from_link;
+}
+
+// Links checked against r2.urdf.xml (tests/test_robot.cc): right_shoulder_pitch's
+// origin is where j0, j1 and j2's axes meet; right_elbow's is on j3's axis,
+// 0.359 m from it; right_wrist_pitch's is on j4's and j5's axes, 0.361 m
+// from the elbow, j6's 6.5 mm away. R2's elbow is offset 5.4 cm from the limb
+// axes, so these bones are 8.6 degrees off the links' z axes, and the bones
+// are in line at right/j3 = -0.30, not at 0.
+RobotArm Robonaut2RightArm() {
+  RobotArm arm;
+  for (int i = 0; i < 7; ++i) arm.joints.push_back("right/j" + std::to_string(i));
+  arm.shoulder_link = "right_shoulder_pitch";
+  arm.elbow_link = "right_elbow";
+  arm.wrist_link = "right_wrist_pitch";
+  arm.base_from_body = Eigen::Vector3d(1, -1, -1).asDiagonal();
+  return arm;
+}
+
+RobotArm MiniArm() {
+  RobotArm arm;
+  arm.joints = {"right/shoulder_roll", "right/shoulder_pitch", "right/shoulder_yaw", "right/elbow",
+                "right/wrist_roll",    "right/wrist_pitch",    "right/wrist_yaw"};
+  arm.shoulder_link = "right_shoulder_roll_link";
+  arm.elbow_link = "right_elbow_link";
+  arm.wrist_link = "right_wrist_link";
+  return arm;
+}
+
+RetargetResult RetargetArm(const Robot& robot, const RobotArm& arm,
+                           const Eigen::Vector3d& upper_arm_in_cam,
+                           const Eigen::Vector3d& forearm_in_cam, const Posture& previous,
+                           const RetargetOptions& options) {
+  const int n = static_cast<int>(arm.joints.size());
+  if (n == 0) throw Error("robot '" + robot.name + "': the arm has no joints");
+  std::vector<double> lower(n), upper(n), start(n);
+  std::string base;
+  for (int i = 0; i < n; ++i) {
+    const int j = robot.JointIndex(arm.joints[i]);
+    if (j < 0) throw Error("robot '" + robot.name + "' has no joint '" + arm.joints[i] + "'");
+    const RobotJoint& joint = robot.joints[j];
+    if (!joint.revolute) {
+      throw Error("robot '" + robot.name + "': arm joint '" + joint.name + "' is not revolute");
+    }
+    if (i == 0) base = joint.parent_link;
+    lower[i] = joint.lower;
+    upper[i] = joint.upper;
+    const auto it = previous.find(joint.name);
+    const double p = it != previous.end() && std::isfinite(it->second) ? it->second : 0.0;
+    start[i] = std::clamp(p, lower[i], upper[i]);
+  }
+
+  RetargetResult result;
+  result.upper_arm_error = result.forearm_error = std::numeric_limits<double>::quiet_NaN();
+  const auto set_posture = [&](const std::vector<double>& q) {
+    for (int i = 0; i < n; ++i) result.posture[arm.joints[i]] = q[i];
+  };
+  set_posture(start);
+
+  ArmChains chains;
+  chains.shoulder = ChainTo(robot, base, arm.shoulder_link, arm.joints, previous);
+  chains.elbow = ChainTo(robot, base, arm.elbow_link, arm.joints, previous);
+  chains.wrist = ChainTo(robot, base, arm.wrist_link, arm.joints, previous);
+  {
+    const Eigen::Vector3d s = ChainOrigin(chains.shoulder, start.data());
+    const Eigen::Vector3d e = ChainOrigin(chains.elbow, start.data());
+    const Eigen::Vector3d w = ChainOrigin(chains.wrist, start.data());
+    if ((e - s).norm() < 1e-6 || (w - e).norm() < 1e-6) {
+      throw Error("robot '" + robot.name +
+                  "': the arm's shoulder, elbow and wrist links must be apart");
+    }
+  }
+
+  const Eigen::Matrix3d base_from_camera = arm.base_from_body * options.robot_from_camera;
+  const Eigen::Vector3d u = base_from_camera * upper_arm_in_cam;
+  const Eigen::Vector3d f = base_from_camera * forearm_in_cam;
+  if (!u.allFinite() || !f.allFinite() || u.norm() < 1e-12 || f.norm() < 1e-12 ||
+      !std::isfinite(options.continuity_weight)) {
+    return result;
+  }
+  const RetargetCost cost{&chains, u.normalized(), f.normalized(), start,
+                          options.continuity_weight};
+
+  const auto errors = [&](const std::vector<double>& q) {
+    const Eigen::Vector3d s = ChainOrigin(chains.shoulder, q.data());
+    const Eigen::Vector3d e = ChainOrigin(chains.elbow, q.data());
+    const Eigen::Vector3d w = ChainOrigin(chains.wrist, q.data());
+    return std::make_pair(Angle(e - s, cost.upper_arm), Angle(w - e, cost.forearm));
+  };
+  // The continuity term picks the branch and holds the joints that do not
+  // move the elbow or wrist, but it also biases the match (by about
+  // w^2 |q - previous|, a degree or more after a large move). So polish:
+  // solve again pulled towards that answer instead, with a tenth of the
+  // weight, which removes the bias and keeps the choice.
+  const auto polish = [&](const Solution& s) {
+    if (!std::isfinite(s.cost)) return s;
+    RetargetCost polish_cost = cost;
+    polish_cost.previous = s.q;
+    polish_cost.weight *= 0.1;
+    Solution p = Solve(polish_cost, s.q, lower, upper, options.max_iterations);
+    if (!std::isfinite(p.cost)) return s;
+    p.cost = cost.Cost(p.q);
+    return p;
+  };
+
+  Solution best = Solve(cost, start, lower, upper, options.max_iterations);
+  Solution polished = polish(best);
+  // From the previous posture the solver may stop in a local minimum (the
+  // limits make the angles' domain a box, not a sphere). When it does not
+  // match the person, restart from the best few points of a coarse grid over
+  // the joints that move the elbow or wrist, and keep the lowest cost.
+  constexpr double kMatched = 0.01 * M_PI / 180;
+  // 6 seeds miss 2 of 2000 random R2 postures, each from the one before
+  // and without continuity (worst 1.8 degrees); 4 miss 8, 8 miss 1.
+  constexpr int kSeeds = 6;
+  const auto [upper_error, fore_error] = errors(polished.q);
+  if (!(std::max(upper_error, fore_error) <= kMatched)) {
+    // A short run from each seed tells the basins apart; only the most
+    // promising one is solved to the end (40% faster, as good).
+    const int short_run = std::min(15, options.max_iterations);
+    Solution candidate;
+    for (const auto& seed : GridSeeds(cost, chains, start, lower, upper, kSeeds)) {
+      Solution s = Solve(cost, seed.second, lower, upper, short_run);
+      if (s.cost < candidate.cost) candidate = std::move(s);
+    }
+    if (candidate.cost < 1.5 * best.cost) {
+      candidate = Solve(cost, candidate.q, lower, upper, options.max_iterations);
+      if (candidate.cost < best.cost) {
+        best = std::move(candidate);
+        polished = polish(best);
+      }
+    }
+  }
+  best = std::move(polished);
+  if (!std::isfinite(best.cost)) return result;  // every solve failed: previous, clamped
+  set_posture(best.q);
+  std::tie(result.upper_arm_error, result.forearm_error) = errors(best.q);
+  result.converged = best.converged;
+  return result;
+}
+
+}  // namespace mimic

@@ -13,13 +13,30 @@ option(MIMIC_BUILD_TESTS "Build the GoogleTest suite and register the Python che
 option(MIMIC_ENABLE_SANITIZERS "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
-find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs videoio calib3d)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs videoio calib3d highgui)
 find_package(Ceres REQUIRED)
 find_package(assimp REQUIRED)
 find_package(Threads REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(URDFDOM REQUIRED IMPORTED_TARGET urdfdom)
 
 # The interpreter that sees Debian's python3-numpy and python3-matplotlib.
 set(MIMIC_PYTHON /usr/bin/python3 CACHE FILEPATH "Python interpreter for the analysis suite")
+
+# data/csv_columns.txt -> mimic/csv_columns.h: the CSV columns, defined once
+# for C++ and Python.
+set(MIMIC_CSV_COLUMNS_FILE ${CMAKE_CURRENT_SOURCE_DIR}/data/csv_columns.txt)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${MIMIC_CSV_COLUMNS_FILE})
+file(STRINGS ${MIMIC_CSV_COLUMNS_FILE} mimic_csv_lines REGEX "^[a-z_]+\\.csv:")
+set(MIMIC_CSV_TABLE "")
+foreach(line IN LISTS mimic_csv_lines)
+  string(REGEX MATCH "^([a-z_]+\\.csv): *(.*)$" unused "${line}")
+  set(file_name "${CMAKE_MATCH_1}")
+  string(REGEX REPLACE " *\\| *" "," columns "${CMAKE_MATCH_2}")
+  string(STRIP "${columns}" columns)
+  string(APPEND MIMIC_CSV_TABLE "    {\"${file_name}\", \"${columns}\"},\n")
+endforeach()
+configure_file(cmake/csv_columns.h.in ${CMAKE_CURRENT_BINARY_DIR}/generated/mimic/csv_columns.h @ONLY)
 
 add_library(mimic_warnings INTERFACE)
 target_compile_options(mimic_warnings INTERFACE -Wall -Wextra -Wpedantic)
@@ -30,6 +47,7 @@ endif()
 
 add_library(mimic
   src/camera.cc
+  src/command_stream.cc
   src/frame_source.cc
   src/geometry.cc
   src/initialize.cc
@@ -38,7 +56,10 @@ add_library(mimic
   src/model.cc
   src/observation_points.cc
   src/render.cc
+  src/robot.cc
+  src/robot_view.cc
   src/synthetic.cc
+  src/teleoperation.cc
   src/tracker.cc
   src/writers.cc
   src/yaml_io.cc
@@ -46,10 +67,12 @@ add_library(mimic
 add_library(mimic::mimic ALIAS mimic)
 target_include_directories(mimic PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_BINARY_DIR}/generated>
   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(mimic
   PUBLIC Eigen3::Eigen opencv_core
   PRIVATE Ceres::ceres
+  PRIVATE PkgConfig::URDFDOM
   PRIVATE opencv_imgproc opencv_imgcodecs opencv_videoio assimp::assimp Threads::Threads mimic_warnings)
 
 add_subdirectory(apps)

@@ -14,10 +14,13 @@
 
 #include <opencv2/core.hpp>
 
+#include "mimic/command_stream.h"
 #include "mimic/error.h"
 #include "mimic/frame_source.h"
 #include "mimic/initialize.h"
 #include "mimic/model.h"
+#include "mimic/robot.h"
+#include "mimic/teleoperation.h"
 #include "mimic/tracker.h"
 #include "mimic/writers.h"
 
@@ -41,6 +44,10 @@ constexpr char kUsage[] =
     "  --min-gradient G  smallest intensity gradient of a point, grey levels/px (default 5)\n"
     "  --noise-sigma S   camera noise for the error model, grey levels (default 1)\n"
     "  --shape-sigma S   model shape error for the error model, metres (default 0.0005)\n"
+    "  --robot URDF      retarget the arm onto a robot's arm (Robonaut 2's right arm, or the\n"
+    "                    bundled data/robots/mini_arm.urdf) and write robot_joints.csv\n"
+    "  --send URL        send each frame's robot command as a JSON line to udp://HOST:PORT\n"
+    "                    (HOST defaults to 127.0.0.1); lost frames hold the last good command\n"
     "  --quiet           no progress line\n"
     "Exit status: 0 done, 1 bad input or output, 2 bad command line, 130 interrupted.\n";
 
@@ -59,7 +66,7 @@ bool ParseNumber(const char* text, double* value) {
 }
 
 struct Arguments {
-  std::string source, output, camera, model, init, overlay;
+  std::string source, output, camera, model, init, overlay, robot, send;
   int max_frames = -1;
   bool quiet = false;
   mimic::TrackerOptions options;
@@ -87,6 +94,10 @@ int Parse(int argc, char** argv, Arguments* a) {
       if (!text(&a->model)) return UsageError("--model needs a file");
     } else if (arg == "--init") {
       if (!text(&a->init)) return UsageError("--init needs a file");
+    } else if (arg == "--robot") {
+      if (!text(&a->robot)) return UsageError("--robot needs a URDF file");
+    } else if (arg == "--send") {
+      if (!text(&a->send)) return UsageError("--send needs udp://HOST:PORT");
     } else if (arg == "--overlay") {
       if (!text(&a->overlay)) return UsageError("--overlay needs a path");
     } else if (arg == "--max-frames") {
@@ -124,6 +135,7 @@ int Parse(int argc, char** argv, Arguments* a) {
   }
   if (a->source.empty()) return UsageError("no SOURCE given");
   if (a->output.empty()) return UsageError("no output folder given (-o DIR)");
+  if (!a->send.empty() && a->robot.empty()) return UsageError("--send needs --robot URDF");
   // A missing SOURCE is bad input, not a usage mistake (patterns name no file).
   std::error_code ec;
   if (a->source.find('%') == std::string::npos && !std::filesystem::exists(a->source, ec)) {
@@ -191,13 +203,31 @@ int main(int argc, char** argv) {
     }
 
     mimic::Tracker tracker(model, camera, args.options);
+    // The robot side: loaded before any output is written, so a bad URDF or
+    // address costs nothing.
+    std::unique_ptr<mimic::Robot> robot;
+    std::unique_ptr<mimic::Teleoperator> teleoperator;
+    std::unique_ptr<mimic::CommandSender> sender;
+    if (!args.robot.empty()) {
+      robot = std::make_unique<mimic::Robot>(mimic::LoadRobot(args.robot, /*load_meshes=*/false));
+      teleoperator = std::make_unique<mimic::Teleoperator>(*robot, mimic::ArmOf(*robot, args.robot),
+                                                           tracker.model());
+    }
+    if (!args.send.empty()) sender = std::make_unique<mimic::CommandSender>(args.send);
     mimic::TrackWriter writer(args.output, tracker.model(), camera);
+    std::unique_ptr<mimic::RobotJointsWriter> robot_writer;
+    if (teleoperator) robot_writer = std::make_unique<mimic::RobotJointsWriter>(args.output);
     std::unique_ptr<mimic::OverlayWriter> overlay;
     if (!args.overlay.empty()) {
       overlay = std::make_unique<mimic::OverlayWriter>(args.overlay, frame.color.size(), source->Fps());
     }
     auto emit = [&](const mimic::FrameEstimate& e, const cv::Mat& color) {
       writer.Write(e);
+      if (teleoperator) {
+        const mimic::Posture& posture = teleoperator->Update(e);
+        robot_writer->Write(e.frame, posture);
+        if (sender) sender->Send(e.frame, e.timestamp, mimic::TrackStatusName(e.status), posture);
+      }
       ++frames_done;
       if (e.status == mimic::TrackStatus::kLost) ++lost;
       if (e.status == mimic::TrackStatus::kSkipped) ++skipped;

@@ -84,3 +84,23 @@ add_test(NAME track.cli
           --data ${MIMIC_DATA_DIR}
           --tmp ${CMAKE_CURRENT_BINARY_DIR}/tmp/track_cli)
 set_tests_properties(track.cli PROPERTIES TIMEOUT 300 LABELS "python;track")
+
+# plot.py and report.py on a hand-made fixture, then end to end on a short
+# seed_arm sequence it generates, tracks (with an overlay) and reports on.
+add_test(NAME python.plot_report
+  COMMAND ${MIMIC_PYTHON} ${MIMIC_PY_DIR}/test_plot_report.py
+          --tmp ${CMAKE_CURRENT_BINARY_DIR}/tmp/plot_report
+          --track $<TARGET_FILE:mimic-track>
+          --synth $<TARGET_FILE:mimic-synth>
+          --data ${MIMIC_DATA_DIR})
+set_tests_properties(python.plot_report PROPERTIES TIMEOUT 300 LABELS python)
+
+# mimic-track --send on loopback: every frame's command arrives in order, lost
+# and skipped frames hold the last good command; mimic-robot renders it.
+add_test(NAME robot.send_loopback
+  COMMAND ${MIMIC_PYTHON} ${MIMIC_PY_DIR}/test_send_loopback.py
+          --track $<TARGET_FILE:mimic-track> --robot-bin $<TARGET_FILE:mimic-robot>
+          --sequence ${MIMIC_SEQUENCE_DIR}/seed_arm --urdf ${MIMIC_DATA_DIR}/robots/mini_arm.urdf
+          --tmp ${CMAKE_CURRENT_BINARY_DIR}/tmp/send_loopback)
+set_tests_properties(robot.send_loopback PROPERTIES
+  FIXTURES_REQUIRED seed_arm_sequence TIMEOUT 300 LABELS "python;robot")

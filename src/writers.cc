@@ -6,17 +6,19 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 
+#include "mimic/csv_columns.h"
 #include "mimic/error.h"
 
 namespace mimic {
 namespace fs = std::filesystem;
 
-const char kJointsHeader[] = "frame,joint,x,y,z,u,v";
-const char kMotionHeader[] = "frame,link,dtx,dty,dtz,drx,dry,drz";
-const char kPosesHeader[] = "frame,link,tx,ty,tz,rx,ry,rz";
-const char kStatsHeader[] =
-    "frame,status,timestamp,ms,ms_pyramid,ms_visibility,ms_solve,iterations,points,residual_rms,"
-    "message";
+const char* const kJointsHeader = CsvColumns("joints.csv");
+const char* const kMotionHeader = CsvColumns("motion.csv");
+const char* const kPosesHeader = CsvColumns("poses.csv");
+const char* const kStatsHeader = CsvColumns("stats.csv");
+static_assert(CsvColumns("joints.csv") && CsvColumns("motion.csv") && CsvColumns("poses.csv") &&
+                  CsvColumns("stats.csv") && CsvColumns("robot_joints.csv"),
+              "data/csv_columns.txt lacks a file the tracker writes");
 
 namespace {
 
@@ -85,6 +87,16 @@ void TrackWriter::Write(const FrameEstimate& e) {
   poses_.flush();
   stats_.flush();
   if (!joints_ || !motion_ || !poses_ || !stats_) throw Error(dir_ + ": writing the output failed");
+}
+
+RobotJointsWriter::RobotJointsWriter(const std::string& dir) : path_(dir + "/robot_joints.csv") {
+  Open(&out_, path_, CsvColumns("robot_joints.csv"));
+}
+
+void RobotJointsWriter::Write(int frame, const std::map<std::string, double>& posture) {
+  for (const auto& [joint, angle] : posture) out_ << frame << ',' << joint << ',' << Fmt(angle) << '\n';
+  out_.flush();
+  if (!out_) throw Error(path_ + ": writing failed");
 }
 
 cv::Mat DrawOverlay(const cv::Mat& frame, const Model& model, const Camera& camera,

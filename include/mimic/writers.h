@@ -2,15 +2,11 @@
 // link) as each frame finishes, flushed at once so an interrupted run leaves
 // complete, readable files; and an overlay of the model on the frames.
 //
-// Columns (README "mimic-track"):
-//   joints.csv  frame,joint,x,y,z,u,v
-//   motion.csv  frame,link,dtx,dty,dtz,drx,dry,drz
-//   poses.csv   frame,link,tx,ty,tz,rx,ry,rz
-//   stats.csv   frame,status,timestamp,ms,ms_pyramid,ms_visibility,ms_solve,
-//               iterations,points,residual_rms,message
+// Columns: data/csv_columns.txt, the one definition (README "mimic-track").
 #pragma once
 
 #include <fstream>
+#include <map>
 #include <memory>
 #include <opencv2/core.hpp>
 #include <string>
@@ -22,10 +18,11 @@
 
 namespace mimic {
 
-extern const char kJointsHeader[];
-extern const char kMotionHeader[];
-extern const char kPosesHeader[];
-extern const char kStatsHeader[];
+// The header rows, from data/csv_columns.txt (mimic/csv_columns.h).
+extern const char* const kJointsHeader;
+extern const char* const kMotionHeader;
+extern const char* const kPosesHeader;
+extern const char* const kStatsHeader;
 
 class TrackWriter {
  public:
@@ -39,6 +36,18 @@ class TrackWriter {
   const Model& model_;
   Camera camera_;
   std::ofstream joints_, motion_, poses_, stats_;
+};
+
+// robot_joints.csv: frame,joint,angle (radians), a row per robot joint and
+// frame, flushed per frame like the others.
+class RobotJointsWriter {
+ public:
+  explicit RobotJointsWriter(const std::string& dir);
+  void Write(int frame, const std::map<std::string, double>& posture);
+
+ private:
+  std::string path_;
+  std::ofstream out_;
 };
 
 // Draws the model at a pose over a frame: each link's outline in its own

@@ -133,6 +133,33 @@ def main():
     elif png_size(os.path.join(views, rendered[0])) != (320, 120):
         failures.append(f"mimic-robot view size {png_size(os.path.join(views, rendered[0]))}")
 
+    # mimic-robot listening on the stream itself renders every command.
+    probe = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    probe.bind(("127.0.0.1", 0))
+    listen_port = probe.getsockname()[1]
+    probe.close()
+    live_views = os.path.join(args.tmp, "live_views") + "/"
+    robot = subprocess.Popen([args.robot_bin, "--robot", args.urdf, "--listen",
+                              f"udp://127.0.0.1:{listen_port}", "-o", live_views, "--size", "160x120",
+                              "--timeout", "3"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        # Wait until it listens (it says so on stderr) before sending.
+        ready = robot.stderr.readline()
+        if "listening" not in ready:
+            failures.append(f"mimic-robot --listen did not start: {ready.strip()}")
+        live_frames = 20
+        run = subprocess.run([args.track, seq, "-o", os.path.join(args.tmp, "track_live"), "--quiet",
+                              "--robot", args.urdf, "--send", f"udp://127.0.0.1:{listen_port}",
+                              "--max-frames", str(live_frames)], capture_output=True, text=True,
+                             timeout=300)
+        code = robot.wait(timeout=60)
+        shown = sorted(os.listdir(live_views)) if os.path.isdir(live_views) else []
+        if run.returncode != 0 or code != 0 or len(shown) != live_frames:
+            failures.append(f"mimic-robot --listen: exit {code}, {len(shown)} views of {live_frames}")
+    finally:
+        if robot.poll() is None:
+            robot.kill()
+
     for f in failures:
         print("FAIL", f)
     print(f"{len(commands)} commands received; {0 if failures else 1} passed, "

@@ -1,9 +1,11 @@
 """What the command-line test suites share: a scratch folder per run, kept
-only when something failed, and unittest's verdict as an exit status (a run
-of no tests fails too)."""
+only when something failed, unittest's verdict as an exit status (a run of
+no tests fails too), and small helpers for files and processes."""
 
 import os
+import re
 import shutil
+import struct
 import sys
 import tempfile
 import unittest
@@ -25,3 +27,31 @@ def run_unittests(work, unittest_args):
     else:
         print(f"test files kept in {work}", file=sys.stderr)
     return 0 if ok else 1
+
+
+def output(result):
+    """A finished process's output, for assertion messages."""
+    return f"\nstdout:\n{result.stdout}\nstderr:\n{result.stderr}"
+
+
+def replace_once(text, pattern, replacement):
+    """`text` with the one match of regex `pattern` replaced; fails loudly when the
+    data files changed so that the alteration no longer applies."""
+    new_text, count = re.subn(pattern, replacement, text, flags=re.MULTILINE)
+    if count != 1:
+        raise AssertionError(f"pattern {pattern!r} matched {count} times, expected once")
+    return new_text
+
+
+def read_text(path):
+    with open(path, encoding="utf-8") as stream:
+        return stream.read()
+
+
+def png_size(path):
+    """(width, height) from a PNG's IHDR chunk."""
+    with open(path, "rb") as stream:
+        head = stream.read(24)
+    if head[:8] != b"\x89PNG\r\n\x1a\n" or head[12:16] != b"IHDR":
+        raise AssertionError(f"{path}: not a PNG file")
+    return struct.unpack(">II", head[16:24])

@@ -18,7 +18,6 @@ sequence is generated, tracked with an overlay and reported on as well.
 import argparse
 import os
 import shutil
-import struct
 import subprocess
 import sys
 import unittest
@@ -31,6 +30,7 @@ import numpy as np  # noqa: E402
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import cli_testing  # noqa: E402
+from cli_testing import output, read_text, png_size  # noqa: E402
 import plot  # noqa: E402
 import report  # noqa: E402
 
@@ -62,14 +62,6 @@ PLOT_NAMES = ("errors", "trajectories", "timing", "robot_joints")
 
 # ---- helpers ------------------------------------------------------------------
 
-def png_size(path):
-    """(width, height) from a PNG's IHDR chunk."""
-    with open(path, "rb") as stream:
-        head = stream.read(24)
-    if head[:8] != b"\x89PNG\r\n\x1a\n" or head[12:16] != b"IHDR":
-        raise AssertionError(f"{path}: not a PNG file")
-    return struct.unpack(">II", head[16:24])
-
 
 def pixels(size_in, dpi):
     return int(size_in[0] * dpi), int(size_in[1] * dpi)
@@ -80,13 +72,6 @@ def run(script, *args):
                           timeout=TIMEOUT_S)
 
 
-def output(result):
-    return f"\nstdout:\n{result.stdout}\nstderr:\n{result.stderr}"
-
-
-def read_text(path):
-    with open(path, encoding="utf-8") as stream:
-        return stream.read()
 
 
 def write_text(path, text):

@@ -24,6 +24,7 @@ import numpy as np
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import check_sequence  # noqa: E402
 import cli_testing  # noqa: E402
+from cli_testing import output, replace_once  # noqa: E402
 import mimic_csv  # noqa: E402
 
 SYNTH = DATA = WORK = None  # set by main()
@@ -37,17 +38,6 @@ def run(*args, cwd=None):
                           timeout=TIMEOUT_S, cwd=cwd)
 
 
-def output(result):
-    return f"\nstdout:\n{result.stdout}\nstderr:\n{result.stderr}"
-
-
-def replace_once(text, pattern, replacement):
-    """`text` with the one match of regex `pattern` replaced; fails loudly when the
-    data files changed so that the alteration no longer applies."""
-    new_text, count = re.subn(pattern, replacement, text, flags=re.MULTILINE)
-    if count != 1:
-        raise AssertionError(f"pattern {pattern!r} matched {count} times, expected once")
-    return new_text
 
 
 def printed_maxima(stdout):

@@ -16,7 +16,6 @@ import os
 import re
 import shutil
 import signal
-import struct
 import subprocess
 import sys
 import time
@@ -26,6 +25,7 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import cli_testing  # noqa: E402
+from cli_testing import output, replace_once, read_text, png_size  # noqa: E402
 import mimic_csv  # noqa: E402
 
 TRACK = SYNTH = DATA = WORK = None  # set by main()
@@ -42,9 +42,6 @@ def run(*args, cwd=None):
                           timeout=TIMEOUT_S, cwd=cwd)
 
 
-def output(result):
-    return f"\nstdout:\n{result.stdout}\nstderr:\n{result.stderr}"
-
 
 def synthesise(out, frames):
     result = subprocess.run([SYNTH, os.path.join(DATA, "scenarios", "seed_arm.yaml"), "-o", out,
@@ -55,27 +52,7 @@ def synthesise(out, frames):
     return out
 
 
-def replace_once(text, pattern, replacement):
-    """`text` with the one match of regex `pattern` replaced; fails loudly when the
-    data files changed so that the alteration no longer applies."""
-    new_text, count = re.subn(pattern, replacement, text, flags=re.MULTILINE)
-    if count != 1:
-        raise AssertionError(f"pattern {pattern!r} matched {count} times, expected once")
-    return new_text
 
-
-def read_text(path):
-    with open(path, encoding="utf-8") as stream:
-        return stream.read()
-
-
-def png_size(path):
-    """(width, height) from a PNG's IHDR chunk."""
-    with open(path, "rb") as stream:
-        head = stream.read(24)
-    if head[:8] != b"\x89PNG\r\n\x1a\n" or head[12:16] != b"IHDR":
-        raise AssertionError(f"{path}: not a PNG file")
-    return struct.unpack(">II", head[16:24])
 
 
 def read_outputs(out):

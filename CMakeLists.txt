@@ -19,6 +19,7 @@ find_package(assimp REQUIRED)
 find_package(Threads REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(URDFDOM REQUIRED IMPORTED_TARGET urdfdom)
+pkg_check_modules(LIBV4L2 REQUIRED IMPORTED_TARGET libv4l2)
 
 # The interpreter that sees Debian's python3-numpy and python3-matplotlib.
 set(MIMIC_PYTHON /usr/bin/python3 CACHE FILEPATH "Python interpreter for the analysis suite")
@@ -61,6 +62,7 @@ add_library(mimic
   src/synthetic.cc
   src/teleoperation.cc
   src/tracker.cc
+  src/v4l2_camera.cc
   src/writers.cc
   src/yaml_io.cc
 )
@@ -72,7 +74,7 @@ target_include_directories(mimic PUBLIC
 target_link_libraries(mimic
   PUBLIC Eigen3::Eigen opencv_core
   PRIVATE Ceres::ceres
-  PRIVATE PkgConfig::URDFDOM
+  PRIVATE PkgConfig::URDFDOM PkgConfig::LIBV4L2
   PRIVATE opencv_imgproc opencv_imgcodecs opencv_videoio assimp::assimp Threads::Threads mimic_warnings)
 
 add_subdirectory(apps)

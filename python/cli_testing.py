@@ -11,10 +11,30 @@ import tempfile
 import unittest
 
 
+WORK = None  # this run's folder, set by make_work_dir()
+
+
 def make_work_dir(tmp):
     """A fresh folder under `tmp` for this run's files."""
+    global WORK
     os.makedirs(tmp, exist_ok=True)
-    return tempfile.mkdtemp(prefix="run-", dir=os.path.abspath(tmp))
+    WORK = tempfile.mkdtemp(prefix="run-", dir=os.path.abspath(tmp))
+    return WORK
+
+
+class CaseFiles:
+    """A TestCase mixin: a folder per test under WORK, and files written into it."""
+
+    def case_dir(self):
+        folder = os.path.join(WORK, self.id().rsplit(".", 1)[-1])
+        os.makedirs(folder, exist_ok=True)
+        return folder
+
+    def write(self, name, text):
+        path = os.path.join(self.case_dir(), name)
+        with open(path, "w", encoding="utf-8") as stream:
+            stream.write(text)
+        return path
 
 
 def run_unittests(work, unittest_args):

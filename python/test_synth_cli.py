@@ -77,24 +77,13 @@ def snapshot(folder):
     return content
 
 
-class SynthCliTest(unittest.TestCase):
+class SynthCliTest(cli_testing.CaseFiles, unittest.TestCase):
     @classmethod
     def setUpClass(cls):
         # One short sequence from the real scenario file, shared by the read-only tests.
         cls.scenario = os.path.join(DATA, "scenarios", "seed_arm.yaml")
         cls.short = os.path.join(WORK, "short", "seed_arm")
         cls.short_run = run(cls.scenario, "-o", cls.short, "--frames", FRAMES)
-
-    def case_dir(self):
-        folder = os.path.join(WORK, self.id().rsplit(".", 1)[-1])
-        os.makedirs(folder, exist_ok=True)
-        return folder
-
-    def write(self, name, text):
-        path = os.path.join(self.case_dir(), name)
-        with open(path, "w", encoding="utf-8") as stream:
-            stream.write(text)
-        return path
 
     def scenario_text(self, name="seed_arm.yaml"):
         """The scenario file with its relative paths made absolute under --data, so a

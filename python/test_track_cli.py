@@ -75,24 +75,13 @@ def joint_errors(track, truth, frames):
     return errors
 
 
-class TrackCliTest(unittest.TestCase):
+class TrackCliTest(cli_testing.CaseFiles, unittest.TestCase):
     @classmethod
     def setUpClass(cls):
         cls.seq = synthesise(os.path.join(WORK, "seq", "seed_arm"), FRAMES)
         cls.truth = mimic_csv.read_joints(os.path.join(cls.seq, "ground_truth", "joints.csv"))
         cls.out = os.path.join(WORK, "seq_out")
         cls.quiet_run = run(cls.seq, "-o", cls.out, "--quiet")
-
-    def case_dir(self):
-        folder = os.path.join(WORK, self.id().rsplit(".", 1)[-1])
-        os.makedirs(folder, exist_ok=True)
-        return folder
-
-    def write(self, name, text):
-        path = os.path.join(self.case_dir(), name)
-        with open(path, "w", encoding="utf-8") as stream:
-            stream.write(text)
-        return path
 
     def seq_text(self, name):
         return read_text(os.path.join(self.seq, name))

@@ -1,6 +1,7 @@
 #include "mimic/frame_source.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cctype>
 #include <climits>
 #include <cmath>
@@ -387,6 +388,10 @@ std::unique_ptr<FrameSource> OpenPattern(const std::string& text, double fps) {
 }
 
 }  // namespace
+
+double MonotonicNow() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
 
 bool IsSequenceFolder(const std::string& source) {
   std::error_code ec;

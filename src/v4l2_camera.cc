@@ -344,20 +344,29 @@ FrameStatus V4l2Camera::Next(Frame* frame, std::string* error) {
     buf = newer;
     ++dropped;
   }
-  dropped_before_last_ = dropped;
-  dropped_total_ += dropped;
 
-  double time = static_cast<double>(buf.timestamp.tv_sec) + buf.timestamp.tv_usec * 1e-6;
-  if (time == 0) {  // drivers that leave it unset
-    time =
-        std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
-  }
+  const bool monotonic = (buf.flags & V4L2_BUF_FLAG_TIMESTAMP_MASK) ==
+                         V4L2_BUF_FLAG_TIMESTAMP_MONOTONIC;
+  const double stamp = static_cast<double>(buf.timestamp.tv_sec) + buf.timestamp.tv_usec * 1e-6;
+  // Latency needs the clock of MonotonicNow(); without it, the dequeue time is the best guess.
+  const double time = monotonic && stamp > 0 ? stamp : MonotonicNow();
   if (!have_first_) {
     have_first_ = true;
-    first_sequence_ = buf.sequence;
+    last_sequence_ = buf.sequence;
     first_time_ = time;
+    frame->index = 0;
+    frame->dropped_before = 0;
+  } else {
+    // Some drivers leave the sequence number at 0: then only the drops counted here are known.
+    const uint32_t step = buf.sequence - last_sequence_;  // wraps like the driver's
+    const int gap = step > 0 && step < (1u << 30) ? static_cast<int>(step) : dropped + 1;
+    frame->index = last_index_ + gap;
+    frame->dropped_before = gap - 1;
   }
-  frame->index = static_cast<int>(buf.sequence - first_sequence_);  // wraps like the driver's
+  last_sequence_ = buf.sequence;
+  last_index_ = frame->index;
+  dropped_total_ += frame->dropped_before;
+  frame->capture_time = time;
   frame->timestamp = time - first_time_;
   frame->name = "frame " + std::to_string(frame->index);
 
@@ -375,26 +384,28 @@ FrameStatus V4l2Camera::Next(Frame* frame, std::string* error) {
     } else {
       try {
         const cv::Mat bytes(1, static_cast<int>(used), CV_8UC1, mem.start);
-        frame->color = cv::imdecode(bytes, cv::IMREAD_COLOR);
+        if (options_.color) {
+          frame->color = cv::imdecode(bytes, cv::IMREAD_COLOR);
+          if (!frame->color.empty()) cv::cvtColor(frame->color, frame->grey, cv::COLOR_BGR2GRAY);
+        } else {
+          // The JPEG's own luma plane: no chroma upsampling or colour conversion.
+          frame->grey = cv::imdecode(bytes, cv::IMREAD_GRAYSCALE);
+        }
       } catch (const cv::Exception&) {
-        frame->color.release();
+        frame->grey.release();
       }
-      if (frame->color.empty()) {
-        why = "JPEG frame cannot be decoded";
-      } else {
-        cv::cvtColor(frame->color, frame->grey, cv::COLOR_BGR2GRAY);
-      }
+      if (frame->grey.empty()) why = "JPEG frame cannot be decoded";
     }
   } else if (bytes_per_line_ * height_ > mem.length) {
     why = "buffer smaller than the frame";
   } else if (fourcc_ == V4L2_PIX_FMT_YUYV) {
     const cv::Mat yuyv(height_, width_, CV_8UC2, mem.start, bytes_per_line_);
     cv::extractChannel(yuyv, frame->grey, 0);
-    cv::cvtColor(yuyv, frame->color, cv::COLOR_YUV2BGR_YUYV);
+    if (options_.color) cv::cvtColor(yuyv, frame->color, cv::COLOR_YUV2BGR_YUYV);
   } else {
     const cv::Mat grey(height_, width_, CV_8UC1, mem.start, bytes_per_line_);
     frame->grey = grey.clone();
-    cv::cvtColor(frame->grey, frame->color, cv::COLOR_GRAY2BGR);
+    if (options_.color) cv::cvtColor(frame->grey, frame->color, cv::COLOR_GRAY2BGR);
   }
   requeue(&buf);  // a failure (unplugged) shows at the next poll
   if (!why.empty()) {

@@ -6,12 +6,14 @@
 #include <sys/mman.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <thread>
 #include <utility>
 
 namespace mimic::testing {
@@ -42,7 +44,13 @@ bool Contains(const std::vector<std::string>& list, const std::string& item) {
 }  // namespace
 
 FakeV4l2Device::FakeV4l2Device(FakeCameraConfig config)
-    : config_(std::move(config)), now_ns_(std::llround(config_.clock_start * 1e9)) {}
+    : config_(std::move(config)), now_ns_(std::llround(config_.clock_start * 1e9)) {
+  SyncClock();
+}
+
+void FakeV4l2Device::SyncClock() {
+  if (config_.real_time) now_ns_ = std::llround(MonotonicNow() * 1e9);
+}
 
 int FakeV4l2Device::Fail(int err) const {
   errno = err;
@@ -89,33 +97,41 @@ bool FakeV4l2Device::Quiet() const {
 }
 
 void FakeV4l2Device::Fill(Buffer* buffer, int64_t k) const {
+  const size_t source =
+      config_.frames.empty()
+          ? 0
+          : static_cast<size_t>(std::max<int64_t>(k - config_.hold_first, 0)) % config_.frames.size();
   cv::Mat grey;
-  if (!config_.frames.empty())
-    grey = config_.frames[static_cast<size_t>(k) % config_.frames.size()];
+  if (!config_.frames.empty()) grey = config_.frames[source];
   if (grey.empty()) grey = cv::Mat(config_.height, config_.width, CV_8UC1, cv::Scalar(128));
   unsigned char* out = buffer->data.data();
   if (format_ == "MJPG") {
-    cv::Mat bgr;
-    cv::cvtColor(grey, bgr,
-                 cv::COLOR_GRAY2BGR);  // a colour JPEG, as cameras send
-    std::vector<unsigned char> jpeg;
-    cv::imencode(".jpg", bgr, jpeg, {cv::IMWRITE_JPEG_QUALITY, 95});
-    if (k == config_.corrupt_frame) jpeg.assign(100, 0x55);
-    const size_t n = std::min(jpeg.size(), buffer->data.size());
-    std::memcpy(out, jpeg.data(), n);
+    // Encoded once per source frame: the camera's encoder is not what tests measure.
+    jpeg_cache_.resize(std::max<size_t>(config_.frames.size(), 1));
+    std::vector<unsigned char>& jpeg = jpeg_cache_[source];
+    if (jpeg.empty()) {
+      cv::Mat bgr;
+      cv::cvtColor(grey, bgr, cv::COLOR_GRAY2BGR);  // a colour JPEG, as cameras send
+      cv::imencode(".jpg", bgr, jpeg, {cv::IMWRITE_JPEG_QUALITY, 95});
+    }
+    const std::vector<unsigned char> garbage(100, 0x55);
+    const std::vector<unsigned char>& bytes = k == config_.corrupt_frame ? garbage : jpeg;
+    const size_t n = std::min(bytes.size(), buffer->data.size());
+    std::memcpy(out, bytes.data(), n);
     buffer->bytesused = static_cast<uint32_t>(n);
     return;
   }
+  const bool yuyv = format_ == "YUYV";  // once, not per pixel: benchmarks fill a frame each time
   for (int y = 0; y < grey.rows; ++y) {
     const unsigned char* row = grey.ptr<unsigned char>(y);
     unsigned char* line = out + y * bytes_per_line_;
+    if (!yuyv) {
+      std::memcpy(line, row, static_cast<size_t>(grey.cols));
+      continue;
+    }
     for (int x = 0; x < grey.cols; ++x) {
-      if (format_ == "YUYV") {
-        line[2 * x] = row[x];
-        line[2 * x + 1] = 128;  // U and V: no colour
-      } else {
-        line[x] = row[x];
-      }
+      line[2 * x] = row[x];
+      line[2 * x + 1] = 128;  // U and V: no colour
     }
   }
   buffer->bytesused = static_cast<uint32_t>(size_image_);
@@ -140,21 +156,27 @@ void FakeV4l2Device::DeliverDue() {
 }
 
 void FakeV4l2Device::Advance(double seconds) {
-  now_ns_ += std::llround(seconds * 1e9);
+  if (!config_.real_time) now_ns_ += std::llround(seconds * 1e9);
+  SyncClock();
   DeliverDue();
 }
 
 int FakeV4l2Device::Poll(pollfd* fds, nfds_t nfds, int timeout_ms) {
   if (nfds != 1 || fds[0].fd != kFd) return Fail(EINVAL);
-  int64_t left_ns = static_cast<int64_t>(timeout_ms) * 1000000;
+  SyncClock();
+  const int64_t deadline = now_ns_ + static_cast<int64_t>(timeout_ms) * 1000000;
   for (;;) {
     DeliverDue();
     fds[0].revents = gone_ ? POLLERR | POLLHUP : !done_.empty() ? POLLIN : 0;
     if (fds[0].revents != 0) return 1;
-    if (left_ns <= 0) return 0;
-    const int64_t wait = Quiet() ? left_ns : std::min(left_ns, DueTime(next_frame_) - now_ns_);
-    now_ns_ += wait;
-    left_ns -= wait;
+    if (now_ns_ >= deadline) return 0;
+    const int64_t until = Quiet() ? deadline : std::min(deadline, DueTime(next_frame_));
+    if (config_.real_time) {
+      std::this_thread::sleep_for(std::chrono::nanoseconds(until - now_ns_));
+      SyncClock();
+    } else {
+      now_ns_ = until;
+    }
   }
 }
 
@@ -270,6 +292,7 @@ int FakeV4l2Device::Ioctl(int fd, unsigned long request, void* arg) {
     case VIDIOC_STREAMON:
       if (buffers_.empty()) return Fail(EINVAL);
       if (!streaming_) {
+        SyncClock();
         streaming_ = true;
         stream_start_ns_ = now_ns_;
         next_frame_ = 0;

@@ -2,7 +2,8 @@
 // make, and delivers the given frames, encoded in the negotiated format, on a fake clock: frame k
 // is due (k + 1) / fps after STREAMON; Poll() with a timeout moves the clock forward to the next
 // due frame (or by the timeout), Advance() moves it by hand, and due frames fill the queued buffers
-// in order (with none queued, the frame is lost, as with a real driver).
+// in order (with none queued, the frame is lost, as with a real driver). With real_time set the
+// clock is the real one. One thread at a time may use it (V4l2Camera's).
 #pragma once
 
 #include <cstdint>
@@ -24,12 +25,18 @@ struct FakeCameraConfig {
   int row_padding = 0;               // bytes after each row (bytesperline > the pixels)
   double fps = 30;                   // the only rate it delivers
   std::vector<cv::Mat> frames;       // CV_8UC1, width x height; frame k shows frames[k % n]
+  int hold_first = 0;                // ... or, with this many frames first showing frames[0] (a
+                                     // person standing still), frames[(k - hold_first) % n]
   bool busy = false;                 // open fails with EBUSY
   bool not_capture = false;          // QUERYCAP says video output only
   int stop_after = -1;               // frames delivered before it goes quiet (-1: never)
   int vanish_after = -1;             // frames delivered before it is unplugged (-1: never)
   int corrupt_frame = -1;            // this frame's MJPEG bytes are garbage
   double clock_start = 1000;         // the monotonic clock at construction, seconds
+  // Run on the real monotonic clock (MonotonicNow()) instead: Poll() sleeps until a frame is due,
+  // frames fall due while the consumer works, Advance() and clock_start do nothing. For tests of
+  // real-time behaviour and end-to-end runs.
+  bool real_time = false;
 };
 
 class FakeV4l2Device : public V4l2Device {
@@ -64,6 +71,7 @@ class FakeV4l2Device : public V4l2Device {
   int64_t DueTime(int64_t k) const { return stream_start_ns_ + (k + 1) * Period(); }
   bool Quiet() const;  // no further frame will fall due
   void DeliverDue();
+  void SyncClock();  // real_time: now_ns_ = the monotonic clock
   void Fill(Buffer* buffer, int64_t k) const;
   int Fail(int err) const;
 
@@ -76,6 +84,7 @@ class FakeV4l2Device : public V4l2Device {
   int open_fds_ = 0, mapped_ = 0;
   std::vector<Buffer> buffers_;
   std::deque<uint32_t> queued_, done_;
+  mutable std::vector<std::vector<unsigned char>> jpeg_cache_;  // per config_.frames entry
 };
 
 }  // namespace mimic::testing

@@ -189,12 +189,12 @@ TEST(V4l2CameraTest, SlowConsumerGetsTheNewestFrameAndCountsDrops) {
     EXPECT_NEAR(frame.timestamp, rig.fake->FrameTime(newest),
                 2e-6);  // latency <= 1 frame
     EXPECT_EQ(MaxDiff(frame.grey, config.frames[newest % 8]), 0);
-    EXPECT_EQ(rig.camera->dropped_before_last(), 2);
+    EXPECT_EQ(frame.dropped_before, 2);
     EXPECT_EQ(rig.camera->dropped_total(), 2 * i);
   }
   // A fast consumer again: nothing more is dropped.
   ASSERT_EQ(rig.camera->Next(&frame), FrameStatus::kOk);
-  EXPECT_EQ(rig.camera->dropped_before_last(), 0);
+  EXPECT_EQ(frame.dropped_before, 0);
   EXPECT_EQ(rig.camera->dropped_total(), 10);
 }
 
@@ -206,9 +206,37 @@ TEST(V4l2CameraTest, MoreDueFramesThanBuffersStillYieldTheNewestQueued) {
   rig.fake->Advance(10 / config.fps);  // 10 frames due; only 4 buffers to put them in
   ASSERT_EQ(rig.camera->Next(&frame), FrameStatus::kOk);
   EXPECT_EQ(frame.index, 4);  // the driver lost 5..10 for want of buffers
-  EXPECT_EQ(rig.camera->dropped_before_last(), 3);
+  EXPECT_EQ(frame.dropped_before, 3);
   ASSERT_EQ(rig.camera->Next(&frame), FrameStatus::kOk);
   EXPECT_EQ(frame.index, 11);
+  EXPECT_EQ(frame.dropped_before, 6);  // the driver's losses count too
+  EXPECT_EQ(rig.camera->dropped_total(), 9);
+}
+
+TEST(V4l2CameraTest, CaptureTimeIsTheDriversMonotonicTimestamp) {
+  FakeCameraConfig config;
+  config.clock_start = 5000;
+  Rig rig = Open(config);
+  Frame frame;
+  for (int k = 0; k < 3; ++k) {
+    ASSERT_EQ(rig.camera->Next(&frame), FrameStatus::kOk);
+    EXPECT_NEAR(frame.capture_time, 5000 + (k + 1) / config.fps, 2e-6);
+  }
+}
+
+TEST(V4l2CameraTest, GreyOnlyCamerasSkipTheColourImage) {
+  for (const char* format : {"GREY", "YUYV", "MJPG"}) {
+    FakeCameraConfig config;
+    config.formats = {format};
+    config.frames = Pattern(2);
+    V4l2Options options;
+    options.color = false;
+    Rig rig = Open(config, options);
+    Frame frame;
+    ASSERT_EQ(rig.camera->Next(&frame), FrameStatus::kOk) << format;
+    EXPECT_TRUE(frame.color.empty()) << format;
+    EXPECT_LE(MaxDiff(frame.grey, config.frames[0]), 6) << format;
+  }
 }
 
 TEST(V4l2CameraTest, TimeoutEndsTheSourceWithAFault) {

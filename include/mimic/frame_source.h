@@ -1,10 +1,11 @@
 // Where frames come from: one interface over a sequence folder, an image
-// folder or printf-style pattern, and a video file. (A V4L2 camera will be
-// another implementation.) Frames are handed over as 8-bit grey images, the
-// tracker's working format, together with the original colour frame for
-// overlays.
+// folder or printf-style pattern, a video file, and a live camera
+// (v4l2_camera.h, read on its own thread through live_source.h). Frames are
+// handed over as 8-bit grey images, the tracker's working format, together
+// with the original colour frame for overlays.
 #pragma once
 
+#include <cmath>
 #include <memory>
 #include <opencv2/core.hpp>
 #include <string>
@@ -15,8 +16,15 @@ struct Frame {
   int index = 0;           // 0 for the first frame of the source
   double timestamp = 0;    // seconds since the first frame (from fps when the source has none)
   cv::Mat grey;            // CV_8UC1
-  cv::Mat color;           // CV_8UC3 (BGR); the grey image replicated for grey sources
+  cv::Mat color;           // CV_8UC3 (BGR); the grey image replicated for grey sources;
+                           // empty when a camera was asked for grey only
   std::string name;        // file name or "frame N", for messages
+  // Live sources: when the frame was captured, in seconds on the monotonic
+  // clock (CLOCK_MONOTONIC, std::chrono::steady_clock), and how many frames
+  // were dropped between the previous frame handed over and this one. Files
+  // leave capture_time NaN and drop nothing.
+  double capture_time = NAN;
+  int dropped_before = 0;
 };
 
 enum class FrameStatus {
@@ -50,6 +58,9 @@ class FrameSource {
 // when it does not exist, holds no images, or cannot be opened. `fps` is
 // used when the source does not state its own (image folders).
 std::unique_ptr<FrameSource> OpenFrameSource(const std::string& source, double fps = 30);
+
+// Now on the clock of Frame::capture_time, in seconds.
+double MonotonicNow();
 
 // True when SOURCE is a sequence folder: a folder with a frames/ subfolder
 // and a camera.yaml (then model.yaml and init.yaml are looked for in it too).

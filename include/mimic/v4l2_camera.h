@@ -37,6 +37,7 @@ struct V4l2Options {
   double fps = 30;        // requested, best effort
   int buffers = 4;        // mmap buffers requested
   int timeout_ms = 2000;  // Next() gives up after this long without a frame
+  bool color = true;      // also hand over Frame::color (costs a conversion per frame)
 };
 
 // Why a camera ended, so that an app can choose its exit code.
@@ -50,9 +51,10 @@ enum class V4l2Fault {
 // plane is the grey image) and MJPEG. Next() hands over the newest frame: frames that queued up
 // while the caller was busy are dropped (and counted), so latency stays bounded by one frame.
 // Frame::index is the driver's sequence number relative to the first frame (gaps show the frames
-// dropped here or by the driver), Frame::timestamp the driver's timestamp relative to the first
-// frame. A timeout or a disconnect ends the source: Next() returns kEnd with `error` set and
-// last_fault() saying which.
+// dropped here or by the driver; Frame::dropped_before counts them), Frame::capture_time the
+// driver's monotonic timestamp (the dequeue time when the driver's clock is not monotonic) and
+// Frame::timestamp that relative to the first frame. A timeout or a disconnect ends the source:
+// Next() returns kEnd with `error` set and last_fault() saying which.
 class V4l2Camera : public FrameSource {
  public:
   // Throws mimic::Error naming PATH and the cause when the device is missing, busy, not a capture
@@ -74,8 +76,7 @@ class V4l2Camera : public FrameSource {
   std::string pixel_format() const;  // fourcc: "GREY", "YUYV" or "MJPG"
   const std::string& card() const { return card_; }
   V4l2Fault last_fault() const { return fault_; }
-  int64_t dropped_total() const { return dropped_total_; }
-  int dropped_before_last() const { return dropped_before_last_; }
+  int64_t dropped_total() const { return dropped_total_; }  // the sum of Frame::dropped_before
 
  private:
   struct Buffer {
@@ -106,10 +107,10 @@ class V4l2Camera : public FrameSource {
   V4l2Fault fault_ = V4l2Fault::kNone;
   std::string fault_message_;
   bool have_first_ = false;
-  uint32_t first_sequence_ = 0;
+  uint32_t last_sequence_ = 0;
+  int last_index_ = 0;
   double first_time_ = 0;
   int64_t dropped_total_ = 0;
-  int dropped_before_last_ = 0;
 };
 
 // One line per path: the path, the card's name, and each pixel format (fourcc) with its frame sizes

@@ -48,10 +48,12 @@ endif()
 
 add_library(mimic
   src/camera.cc
+  src/click_init.cc
   src/command_stream.cc
   src/frame_source.cc
   src/geometry.cc
   src/initialize.cc
+  src/live_source.cc
   src/ml_estimator.cc
   src/mesh.cc
   src/model.cc

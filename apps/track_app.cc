@@ -1,42 +1,63 @@
 // mimic-track SOURCE -o DIR: the Maximum-Likelihood tracker on a sequence
-// folder, an image folder or pattern, or a video file. Writes joints.csv,
-// motion.csv, poses.csv and stats.csv as frames finish.
+// folder, an image folder or pattern, a video file, or a live V4L2 camera.
+// Writes joints.csv, motion.csv, poses.csv and stats.csv as frames finish.
+#include "track_app.h"
+
+#include <sys/stat.h>
+
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
+#include <deque>
 #include <exception>
 #include <filesystem>
 #include <memory>
 #include <string>
 
 #include <opencv2/core.hpp>
+#include <opencv2/highgui.hpp>
+#include <opencv2/imgproc.hpp>
 
+#include "mimic/click_init.h"
 #include "mimic/command_stream.h"
 #include "mimic/error.h"
 #include "mimic/frame_source.h"
 #include "mimic/initialize.h"
+#include "mimic/live_source.h"
 #include "mimic/model.h"
 #include "mimic/robot.h"
 #include "mimic/teleoperation.h"
 #include "mimic/tracker.h"
 #include "mimic/writers.h"
 
+namespace mimic {
 namespace {
 
 constexpr char kUsage[] =
     "usage: mimic-track SOURCE -o DIR [options]\n"
+    "       mimic-track --list-cameras\n"
     "  SOURCE: a sequence folder (camera.yaml, model.yaml, init.yaml, frames/), an image\n"
-    "          folder, a pattern like frames/%06d.png, or a video file\n"
+    "          folder, a pattern like frames/%06d.png, a video file, or a V4L2 camera\n"
+    "          (a character device such as /dev/video0)\n"
     "  -o DIR            output folder: joints.csv, motion.csv, poses.csv, stats.csv\n"
     "  --camera FILE     camera calibration (OpenCV YAML); default SOURCE/camera.yaml\n"
     "  --model FILE      articulated model; default SOURCE/model.yaml\n"
     "  --init FILE       first-frame joint pixels and link dimensions; default SOURCE/init.yaml\n"
+    "  --init-click      click the joints on the first frame instead (needs a display); link\n"
+    "                    dimensions then come from --init FILE if given, else the model\n"
+    "  --show            a live window with the model drawn over the image (needs a display;\n"
+    "                    q or Esc in it ends the run)\n"
     "  --overlay PATH    write the frames with the model drawn on them: a video (.avi, .mp4)\n"
     "                    or a folder (ending in /)\n"
     "  --max-frames N    stop after N frames\n"
+    "  --size WxH        camera: the frame size to ask for (default: the calibration's)\n"
+    "  --fps F           camera: the frame rate to ask for (default 30)\n"
+    "  --camera-timeout S  camera: give up after S seconds without a frame (default 2)\n"
+    "  --list-cameras    list the V4L2 cameras with their formats, sizes and rates\n"
     "  --levels N        image pyramid levels (default 2; 1 = no coarse-to-fine)\n"
     "  --no-prediction   start every frame from the last pose instead of predicting motion\n"
     "  --smoothing S     Gaussian blur of every frame before comparing, pixels (default 0.7; 0 = off)\n"
@@ -49,7 +70,12 @@ constexpr char kUsage[] =
     "  --send URL        send each frame's robot command as a JSON line to udp://HOST:PORT\n"
     "                    (HOST defaults to 127.0.0.1); lost frames hold the last good command\n"
     "  --quiet           no progress line\n"
-    "Exit status: 0 done, 1 bad input or output, 2 bad command line, 130 interrupted.\n";
+    "Exit status: 0 done, 1 bad input or output, 2 bad command line, 3 the camera stopped\n"
+    "delivering frames, 4 the camera was disconnected, 130 interrupted (Ctrl-C, SIGTERM).\n";
+
+constexpr int kExitCameraStopped = 3;
+constexpr int kExitCameraDisconnected = 4;
+constexpr int kExitInterrupted = 130;
 
 std::atomic<bool> g_stop{false};
 extern "C" void OnSignal(int) { g_stop = true; }
@@ -65,15 +91,33 @@ bool ParseNumber(const char* text, double* value) {
   return end != text && *end == '\0' && std::isfinite(*value);
 }
 
+bool ParseSize(const std::string& text, int* width, int* height) {
+  const size_t x = text.find('x');
+  if (x == std::string::npos) return false;
+  double w = 0, h = 0;
+  if (!ParseNumber(text.substr(0, x).c_str(), &w) || !ParseNumber(text.substr(x + 1).c_str(), &h)) {
+    return false;
+  }
+  if (w < 16 || h < 16 || w > 16384 || h > 16384 || w != std::floor(w) || h != std::floor(h)) {
+    return false;
+  }
+  *width = static_cast<int>(w);
+  *height = static_cast<int>(h);
+  return true;
+}
+
 struct Arguments {
   std::string source, output, camera, model, init, overlay, robot, send;
   int max_frames = -1;
-  bool quiet = false;
-  mimic::TrackerOptions options;
+  bool quiet = false, list_cameras = false, init_click = false, show = false;
+  bool live = false;  // SOURCE is a camera
+  int width = 0, height = 0;  // camera size asked for; 0: the calibration's
+  double fps = 30, camera_timeout = 2;
+  TrackerOptions options;
 };
 
-// Returns 0 when parsed, else the exit code (2) after printing why.
-int Parse(int argc, char** argv, Arguments* a) {
+// Returns 0 when parsed, else the exit code after printing why.
+int Parse(int argc, char** argv, const TrackHooks& hooks, Arguments* a) {
   for (int i = 1; i < argc; ++i) {
     const std::string arg = argv[i];
     auto text = [&](std::string* out) {
@@ -83,6 +127,7 @@ int Parse(int argc, char** argv, Arguments* a) {
     };
     auto number = [&](double* out) { return i + 1 < argc && ParseNumber(argv[++i], out); };
     double v = 0;
+    std::string s;
     if (arg == "-h" || arg == "--help") {
       std::printf("%s", kUsage);
       std::exit(0);
@@ -94,6 +139,24 @@ int Parse(int argc, char** argv, Arguments* a) {
       if (!text(&a->model)) return UsageError("--model needs a file");
     } else if (arg == "--init") {
       if (!text(&a->init)) return UsageError("--init needs a file");
+    } else if (arg == "--init-click") {
+      a->init_click = true;
+    } else if (arg == "--show") {
+      a->show = true;
+    } else if (arg == "--list-cameras") {
+      a->list_cameras = true;
+    } else if (arg == "--size") {
+      if (!text(&s) || !ParseSize(s, &a->width, &a->height)) {
+        return UsageError("--size needs WIDTHxHEIGHT, e.g. 640x480");
+      }
+    } else if (arg == "--fps") {
+      if (!number(&v) || v <= 0 || v > 1000) return UsageError("--fps needs a number in (0, 1000]");
+      a->fps = v;
+    } else if (arg == "--camera-timeout") {
+      if (!number(&v) || v <= 0 || v > 3600) {
+        return UsageError("--camera-timeout needs seconds in (0, 3600]");
+      }
+      a->camera_timeout = v;
     } else if (arg == "--robot") {
       if (!text(&a->robot)) return UsageError("--robot needs a URDF file");
     } else if (arg == "--send") {
@@ -133,16 +196,22 @@ int Parse(int argc, char** argv, Arguments* a) {
       return UsageError("more than one SOURCE given");
     }
   }
+  if (a->list_cameras) return 0;
   if (a->source.empty()) return UsageError("no SOURCE given");
   if (a->output.empty()) return UsageError("no output folder given (-o DIR)");
   if (!a->send.empty() && a->robot.empty()) return UsageError("--send needs --robot URDF");
+  a->live = hooks.is_camera(a->source);
+  if (!a->live && (a->width > 0 || a->camera_timeout != 2)) {
+    return UsageError("--size and --camera-timeout are for cameras; " + a->source + " is not one");
+  }
   // A missing SOURCE is bad input, not a usage mistake (patterns name no file).
   std::error_code ec;
-  if (a->source.find('%') == std::string::npos && !std::filesystem::exists(a->source, ec)) {
+  if (!a->live && a->source.find('%') == std::string::npos &&
+      !std::filesystem::exists(a->source, ec)) {
     std::fprintf(stderr, "mimic-track: error: %s: no such file or folder\n", a->source.c_str());
     return 1;
   }
-  const bool sequence = mimic::IsSequenceFolder(a->source);
+  const bool sequence = !a->live && IsSequenceFolder(a->source);
   auto fill = [&](std::string* path, const char* name, const char* option) {
     if (!path->empty()) return true;
     if (!sequence) {
@@ -152,30 +221,174 @@ int Parse(int argc, char** argv, Arguments* a) {
     *path = a->source + "/" + name;
     return true;
   };
-  if (!fill(&a->camera, "camera.yaml", "--camera") || !fill(&a->model, "model.yaml", "--model") ||
-      !fill(&a->init, "init.yaml", "--init")) {
+  if (!fill(&a->camera, "camera.yaml", "--camera") || !fill(&a->model, "model.yaml", "--model")) {
     return 2;
   }
+  if (!a->init_click && !fill(&a->init, "init.yaml", "--init")) return 2;  // or --init-click
   return 0;
 }
 
-void Progress(int done, int total, double seconds, const mimic::FrameEstimate& e) {
+// OpenCV's GTK windows end the process when there is no display to open, so
+// look first. Returns "" when one is available, else why not.
+std::string MissingDisplay() {
+  const char* x11 = std::getenv("DISPLAY");
+  const char* wayland = std::getenv("WAYLAND_DISPLAY");
+  if ((x11 == nullptr || *x11 == '\0') && (wayland == nullptr || *wayland == '\0')) {
+    return "no display is available (neither DISPLAY nor WAYLAND_DISPLAY is set)";
+  }
+  if (x11 != nullptr && x11[0] == ':') {  // a local X server listens on its socket
+    const std::string number = std::string(x11 + 1).substr(0, std::string(x11 + 1).find('.'));
+    struct stat info {};
+    if (stat(("/tmp/.X11-unix/X" + number).c_str(), &info) != 0 &&
+        (wayland == nullptr || *wayland == '\0')) {
+      return std::string("no display is available (DISPLAY=") + x11 + " has no X server)";
+    }
+  }
+  return "";
+}
+
+constexpr char kWindow[] = "mimic";
+
+struct ClickState {
+  JointClicker* clicker;
+  bool changed = true;
+};
+
+extern "C" void OnMouse(int event, int x, int y, int, void* data) {
+  auto* state = static_cast<ClickState*>(data);
+  if (event != cv::EVENT_LBUTTONDOWN) return;
+  state->clicker->Click(x, y);
+  state->changed = true;
+}
+
+// The first frame's joints, clicked; the model drawn at the clicked pose once
+// they are all placed, so that a wrong click shows before tracking starts.
+// Returns false when the user cancelled.
+bool ClickJoints(const cv::Mat& image, const Model& model, const Camera& camera,
+                 InitData* init) {
+  JointClicker clicker(InitJointNames(model));
+  ClickState state{&clicker};
+  cv::namedWindow(kWindow, cv::WINDOW_AUTOSIZE | cv::WINDOW_GUI_NORMAL);
+  cv::setMouseCallback(kWindow, OnMouse, &state);
+  for (;;) {
+    if (g_stop) return false;
+    if (state.changed) {
+      state.changed = false;
+      cv::Mat shown = clicker.Draw(image);
+      if (clicker.Complete()) {
+        InitData clicked = *init;
+        clicked.joint_pixels = clicker.Pixels();
+        try {
+          const ModelPose pose = ForwardKinematics(model, InitialArticulation(model, camera, clicked));
+          shown = clicker.Draw(DrawOverlay(image, model, camera, pose, ""));
+        } catch (const Error& e) {  // e.g. two joints on one pixel: redo
+          cv::putText(shown, e.what(), {10, shown.rows - 12}, cv::FONT_HERSHEY_SIMPLEX, 0.5,
+                      {0, 0, 255}, 1, cv::LINE_AA);
+        }
+      }
+      cv::imshow(kWindow, shown);
+    }
+    const int key = cv::waitKey(30);
+    const JointClicker::Action action = clicker.Key(key);
+    if (action == JointClicker::Action::kCancelled) return false;
+    if (action == JointClicker::Action::kConfirmed) {
+      init->joint_pixels = clicker.Pixels();
+      return true;
+    }
+    if (action != JointClicker::Action::kNone) state.changed = true;
+  }
+}
+
+// fps over the last frames, not the whole run: a live figure.
+class RateMeter {
+ public:
+  void Tick(double now) {
+    times_.push_back(now);
+    if (times_.size() > 30) times_.pop_front();
+  }
+  double Fps() const {
+    if (times_.size() < 2) return 0;
+    return (times_.size() - 1) / std::max(times_.back() - times_.front(), 1e-9);
+  }
+
+ private:
+  std::deque<double> times_;
+};
+
+void Progress(int done, int total, double seconds, const FrameEstimate& e) {
   const double fps = seconds > 0 ? done / seconds : 0;
   if (total > 0) {
     const double left = fps > 0 ? (total - done) / fps : 0;
     std::fprintf(stderr, "\rframe %d of %d, %.1f fps, %.0f s left, %s   ", done, total, fps, left,
-                 mimic::TrackStatusName(e.status));
+                 TrackStatusName(e.status));
   } else {
-    std::fprintf(stderr, "\rframe %d, %.1f fps, %s   ", done, fps, mimic::TrackStatusName(e.status));
+    std::fprintf(stderr, "\rframe %d, %.1f fps, %s   ", done, fps, TrackStatusName(e.status));
   }
   std::fflush(stderr);
 }
 
+void LiveProgress(const FrameEstimate& e, double fps, int64_t dropped_total) {
+  std::fprintf(stderr, "\rframe %d, %.1f fps, latency %.0f ms, %d dropped before it (%lld in all), %s   ",
+               e.frame, fps, e.latency_ms, e.dropped_before, static_cast<long long>(dropped_total),
+               TrackStatusName(e.status));
+  std::fflush(stderr);
+}
+
+std::unique_ptr<FrameSource> OpenSource(const Arguments& args, const TrackHooks& hooks,
+                                        const Camera& camera, const V4l2Camera** v4l2) {
+  if (!args.live) return OpenFrameSource(args.source);
+  V4l2Options options;
+  options.width = args.width > 0 ? args.width : camera.width;
+  options.height = args.height > 0 ? args.height : camera.height;
+  options.fps = args.fps;
+  options.timeout_ms = static_cast<int>(std::lround(args.camera_timeout * 1000));
+  options.color = !args.overlay.empty() || args.show || args.init_click;
+  auto device = std::make_unique<V4l2Camera>(args.source, options, hooks.device);
+  if (device->width() != camera.width || device->height() != camera.height) {
+    throw Error(args.source + ": delivers " + std::to_string(device->width()) + "x" +
+                std::to_string(device->height()) + ", but " + args.camera + " is calibrated for " +
+                std::to_string(camera.width) + "x" + std::to_string(camera.height) +
+                " (ask for that with --size, or calibrate at this size)");
+  }
+  *v4l2 = device.get();
+  return std::make_unique<LatestFrameSource>(std::move(device), &g_stop);
+}
+
+int ListCamerasCommand(const TrackHooks& hooks) {
+  const std::vector<std::string> paths = hooks.camera_paths();
+  if (paths.empty()) {
+    std::fprintf(stderr, "mimic-track: no cameras found (no /dev/video* device)\n");
+    return 1;
+  }
+  for (const std::string& line : ListCameras(*hooks.device, paths)) std::printf("%s\n", line.c_str());
+  return 0;
+}
+
 }  // namespace
 
-int main(int argc, char** argv) {
+int RunTrack(int argc, char** argv, const TrackHooks& given_hooks) {
+  TrackHooks hooks = given_hooks;
+  if (!hooks.device) hooks.device = SystemV4l2Device();
+  if (!hooks.camera_paths) hooks.camera_paths = VideoDevicePaths;
+  if (!hooks.is_camera) {
+    hooks.is_camera = [](const std::string& path) {
+      std::error_code ec;
+      if (std::filesystem::is_character_file(path, ec)) return true;
+      return path.rfind("/dev/video", 0) == 0 && !std::filesystem::exists(path, ec);
+    };
+  }
   Arguments args;
-  if (const int code = Parse(argc, argv, &args)) return code;
+  if (const int code = Parse(argc, argv, hooks, &args)) return code;
+  if (args.list_cameras) return ListCamerasCommand(hooks);
+  if (args.show || args.init_click) {
+    const std::string missing = MissingDisplay();
+    if (!missing.empty()) {
+      std::fprintf(stderr, "mimic-track: error: %s needs a window, but %s\n",
+                   args.init_click ? "--init-click" : "--show", missing.c_str());
+      return 1;
+    }
+  }
+  g_stop = false;
   std::signal(SIGINT, OnSignal);
   std::signal(SIGTERM, OnSignal);
   // The tracker is single-threaded by design (its speed figures are one
@@ -183,79 +396,111 @@ int main(int argc, char** argv) {
   cv::setNumThreads(1);
 
   int frames_done = 0, lost = 0, skipped = 0;
+  bool user_quit = false;
+  const V4l2Camera* v4l2 = nullptr;
+  std::unique_ptr<FrameSource> source;
+  std::string end_reason;
   try {
-    const mimic::Camera camera = mimic::LoadCamera(args.camera);
-    const mimic::InitData init = mimic::LoadInit(args.init);
-    const mimic::Model model = mimic::ScaleModel(mimic::LoadModel(args.model), init.dimensions);
-    std::unique_ptr<mimic::FrameSource> source = mimic::OpenFrameSource(args.source);
+    const Camera camera = LoadCamera(args.camera);
+    InitData init;
+    if (!args.init.empty()) init = LoadInit(args.init);
+    const Model model = ScaleModel(LoadModel(args.model), init.dimensions);
+    source = OpenSource(args, hooks, camera, &v4l2);
+    if (args.live && !args.quiet) std::fprintf(stderr, "mimic-track: %s\n", source->Description().c_str());
 
-    mimic::Frame frame;
+    Frame frame;
     std::string why;
-    const mimic::FrameStatus first = source->Next(&frame, &why);
-    if (first == mimic::FrameStatus::kEnd) throw mimic::Error(args.source + ": holds no frames");
-    if (first == mimic::FrameStatus::kUnreadable) {
-      throw mimic::Error("the first frame cannot be read: " + why);
+    const FrameStatus first = source->Next(&frame, &why);
+    if (first == FrameStatus::kEnd) {
+      throw Error(why.empty() || why == "interrupted" ? args.source + ": holds no frames" : why);
     }
+    if (first == FrameStatus::kUnreadable) throw Error("the first frame cannot be read: " + why);
     if (frame.grey.cols != camera.width || frame.grey.rows != camera.height) {
-      throw mimic::Error(frame.name + ": " + std::to_string(frame.grey.cols) + "x" +
-                         std::to_string(frame.grey.rows) + " differs from " + args.camera + ": " +
-                         std::to_string(camera.width) + "x" + std::to_string(camera.height));
+      throw Error(frame.name + ": " + std::to_string(frame.grey.cols) + "x" +
+                  std::to_string(frame.grey.rows) + " differs from " + args.camera + ": " +
+                  std::to_string(camera.width) + "x" + std::to_string(camera.height));
     }
+    if (std::isnan(frame.capture_time)) frame.capture_time = MonotonicNow();
 
-    mimic::Tracker tracker(model, camera, args.options);
+    Tracker tracker(model, camera, args.options);
     // The robot side: loaded before any output is written, so a bad URDF or
     // address costs nothing.
-    std::unique_ptr<mimic::Robot> robot;
-    std::unique_ptr<mimic::Teleoperator> teleoperator;
-    std::unique_ptr<mimic::CommandSender> sender;
+    std::unique_ptr<Robot> robot;
+    std::unique_ptr<Teleoperator> teleoperator;
+    std::unique_ptr<CommandSender> sender;
     if (!args.robot.empty()) {
-      robot = std::make_unique<mimic::Robot>(mimic::LoadRobot(args.robot, /*load_meshes=*/false));
-      teleoperator = std::make_unique<mimic::Teleoperator>(*robot, mimic::ArmOf(*robot, args.robot),
-                                                           tracker.model());
+      robot = std::make_unique<Robot>(LoadRobot(args.robot, /*load_meshes=*/false));
+      teleoperator = std::make_unique<Teleoperator>(*robot, ArmOf(*robot, args.robot), tracker.model());
     }
-    if (!args.send.empty()) sender = std::make_unique<mimic::CommandSender>(args.send);
-    mimic::TrackWriter writer(args.output, tracker.model(), camera);
-    std::unique_ptr<mimic::RobotJointsWriter> robot_writer;
-    if (teleoperator) robot_writer = std::make_unique<mimic::RobotJointsWriter>(args.output);
-    std::unique_ptr<mimic::OverlayWriter> overlay;
+    if (!args.send.empty()) sender = std::make_unique<CommandSender>(args.send);
+    if (args.init_click) {
+      const cv::Mat shown = frame.color.empty() ? frame.grey : frame.color;
+      if (!ClickJoints(shown, tracker.model(), camera, &init)) {
+        std::fprintf(stderr, "mimic-track: initialisation cancelled; nothing tracked\n");
+        return g_stop ? kExitInterrupted : 1;
+      }
+    }
+    TrackWriter writer(args.output, tracker.model(), camera);
+    std::unique_ptr<RobotJointsWriter> robot_writer;
+    if (teleoperator) robot_writer = std::make_unique<RobotJointsWriter>(args.output);
+    std::unique_ptr<OverlayWriter> overlay;
     if (!args.overlay.empty()) {
-      overlay = std::make_unique<mimic::OverlayWriter>(args.overlay, frame.color.size(), source->Fps());
+      overlay = std::make_unique<OverlayWriter>(args.overlay, frame.grey.size(), source->Fps());
     }
-    auto emit = [&](const mimic::FrameEstimate& e, const cv::Mat& color) {
+    if (args.show) cv::namedWindow(kWindow, cv::WINDOW_AUTOSIZE | cv::WINDOW_GUI_NORMAL);
+    auto emit = [&](FrameEstimate e, const Frame& from) {
+      e.capture_time = from.capture_time;
+      e.latency_ms = (MonotonicNow() - from.capture_time) * 1e3;
+      e.dropped_before = from.dropped_before;
       writer.Write(e);
       if (teleoperator) {
-        const mimic::Posture& posture = teleoperator->Update(e);
+        const Posture& posture = teleoperator->Update(e);
         robot_writer->Write(e.frame, posture);
-        if (sender) sender->Send(e.frame, e.timestamp, mimic::TrackStatusName(e.status), posture);
+        if (sender) sender->Send(e.frame, e.timestamp, TrackStatusName(e.status), posture);
       }
       ++frames_done;
-      if (e.status == mimic::TrackStatus::kLost) ++lost;
-      if (e.status == mimic::TrackStatus::kSkipped) ++skipped;
-      if (overlay && !color.empty()) {
-        overlay->Write(mimic::DrawOverlay(color, tracker.model(), camera, e.pose,
+      if (e.status == TrackStatus::kLost) ++lost;
+      if (e.status == TrackStatus::kSkipped) ++skipped;
+      const cv::Mat& image = from.color.empty() ? from.grey : from.color;
+      if ((overlay || args.show) && !image.empty()) {
+        const cv::Mat drawn = DrawOverlay(image, tracker.model(), camera, e.pose,
                                           "frame " + std::to_string(e.frame) + " " +
-                                              mimic::TrackStatusName(e.status)));
+                                              TrackStatusName(e.status));
+        if (overlay) overlay->Write(drawn);
+        if (args.show) {
+          cv::imshow(kWindow, drawn);
+          const int key = cv::waitKey(1) & 0xff;
+          if (key == 'q' || key == 27) user_quit = true;
+        }
       }
+      return e;
     };
-    emit(tracker.Initialise(frame.grey, init, frame.timestamp), frame.color);
+    emit(tracker.Initialise(frame.grey, init, frame.timestamp), frame);
 
     const int total = args.max_frames > 0 && source->FrameCount() > 0
                           ? std::min(args.max_frames, source->FrameCount())
                           : (args.max_frames > 0 ? args.max_frames : source->FrameCount());
     const auto start = std::chrono::steady_clock::now();
-    while (!g_stop && (args.max_frames < 0 || frames_done < args.max_frames)) {
-      const mimic::FrameStatus status = source->Next(&frame, &why);
-      if (status == mimic::FrameStatus::kEnd) break;
-      mimic::FrameEstimate e;
-      if (status == mimic::FrameStatus::kUnreadable) {
-        std::fprintf(stderr, "%smimic-track: skipped: %s\n", args.quiet ? "" : "\n", why.c_str());
-        e = tracker.Skip(frame.index, frame.timestamp, why);
-        emit(e, cv::Mat());
-      } else {
-        e = tracker.Track(frame.grey, frame.index, frame.timestamp);
-        emit(e, frame.color);
+    RateMeter rate;
+    while (!g_stop && !user_quit && (args.max_frames < 0 || frames_done < args.max_frames)) {
+      const FrameStatus status = source->Next(&frame, &why);
+      if (status == FrameStatus::kEnd) {
+        end_reason = why;
+        break;
       }
-      if (!args.quiet) {
+      if (std::isnan(frame.capture_time)) frame.capture_time = MonotonicNow();
+      FrameEstimate e;
+      if (status == FrameStatus::kUnreadable) {
+        std::fprintf(stderr, "%smimic-track: skipped: %s\n", args.quiet ? "" : "\n", why.c_str());
+        e = emit(tracker.Skip(frame.index, frame.timestamp, why), frame);
+      } else {
+        e = emit(tracker.Track(frame.grey, frame.index, frame.timestamp), frame);
+      }
+      if (args.quiet) continue;
+      if (args.live) {
+        rate.Tick(MonotonicNow());
+        LiveProgress(e, rate.Fps(), static_cast<const LatestFrameSource&>(*source).dropped_total());
+      } else {
         const double seconds =
             std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
         Progress(frames_done, total, seconds, e);
@@ -265,11 +510,31 @@ int main(int argc, char** argv) {
   } catch (const std::exception& e) {
     if (!args.quiet && frames_done > 0) std::fprintf(stderr, "\n");
     std::fprintf(stderr, "mimic-track: error: %s\n", e.what());
+    // A camera that failed before the first frame still says which way.
+    if (v4l2 != nullptr && v4l2->last_fault() == V4l2Fault::kTimeout) return kExitCameraStopped;
+    if (v4l2 != nullptr && v4l2->last_fault() == V4l2Fault::kDisconnected) {
+      return kExitCameraDisconnected;
+    }
     return 1;
   }
-  if (!args.quiet || g_stop) {
-    std::fprintf(stderr, "mimic-track: %d frames%s -> %s (%d lost, %d skipped)\n", frames_done,
-                 g_stop ? " before the interruption" : "", args.output.c_str(), lost, skipped);
+  std::string dropped;
+  if (args.live) {
+    dropped = ", " +
+              std::to_string(static_cast<const LatestFrameSource&>(*source).dropped_total()) +
+              " dropped";
   }
-  return g_stop ? 130 : 0;
+  const V4l2Fault fault = g_stop || v4l2 == nullptr ? V4l2Fault::kNone : v4l2->last_fault();
+  if (!args.quiet || g_stop || fault != V4l2Fault::kNone) {
+    std::fprintf(stderr, "mimic-track: %d frames%s -> %s (%d lost, %d skipped%s)\n", frames_done,
+                 g_stop ? " before the interruption" : "", args.output.c_str(), lost, skipped,
+                 dropped.c_str());
+  }
+  if (g_stop) return kExitInterrupted;
+  if (fault != V4l2Fault::kNone) {
+    std::fprintf(stderr, "mimic-track: error: %s\n", end_reason.c_str());
+    return fault == V4l2Fault::kTimeout ? kExitCameraStopped : kExitCameraDisconnected;
+  }
+  return 0;
 }
+
+}  // namespace mimic

@@ -104,3 +104,25 @@ add_test(NAME robot.send_loopback
           --tmp ${CMAKE_CURRENT_BINARY_DIR}/tmp/send_loopback)
 set_tests_properties(robot.send_loopback PROPERTIES
   FIXTURES_REQUIRED seed_arm_sequence TIMEOUT 300 LABELS "python;robot")
+
+# mimic-track on a fake camera playing seed_arm at 30 fps (as accurate as from
+# the files: track.seed_arm), drops and latency, every camera fault; and a real
+# camera when MIMIC_TEST_CAMERA names one (it says when it did not run).
+add_test(NAME live.cli
+  COMMAND ${MIMIC_PYTHON} ${MIMIC_PY_DIR}/test_live_cli.py
+          --fake $<TARGET_FILE:fake_camera_track> --track $<TARGET_FILE:mimic-track>
+          --sequence ${MIMIC_SEQUENCE_DIR}/seed_arm --files-track ${CMAKE_BINARY_DIR}/tracks/seed_arm
+          --evaluate ${MIMIC_PY_DIR}/evaluate.py
+          --tmp ${CMAKE_CURRENT_BINARY_DIR}/tmp/live_cli)
+set_tests_properties(live.cli PROPERTIES
+  FIXTURES_REQUIRED "seed_arm_sequence;seed_arm_track" TIMEOUT 300 LABELS "python;live")
+
+# --init-click and --show on a virtual display (Xvfb, xdotool): clicked joints
+# start tracking like a file with the same pixels; redo, undo, Esc; q ends --show.
+add_test(NAME live.windows
+  COMMAND ${MIMIC_PYTHON} ${MIMIC_PY_DIR}/test_live_windows.py
+          --fake $<TARGET_FILE:fake_camera_track> --sequence ${MIMIC_SEQUENCE_DIR}/seed_arm
+          --evaluate ${MIMIC_PY_DIR}/evaluate.py
+          --tmp ${CMAKE_CURRENT_BINARY_DIR}/tmp/live_windows)
+set_tests_properties(live.windows PROPERTIES
+  FIXTURES_REQUIRED seed_arm_sequence TIMEOUT 300 LABELS "python;live")

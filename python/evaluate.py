@@ -6,7 +6,10 @@ over the frames the tracker wrote: the mean of the 3-D error magnitude
 |p_est - p_true| (mm), its variance (cm^2, as the seed reports it), its
 maximum (mm) and its RMS (mm), next to the seed's own mean and variance for
 the joints it names (shoulder, elbow, wrist). Also how many frames were
-evaluated, missing or skipped, and, when TRACK_DIR/stats.csv exists, lost.
+evaluated, missing, skipped or dropped, and, when TRACK_DIR/stats.csv exists,
+lost. A live run (a camera) drops the frames that arrived while the tracker
+was busy; stats.csv's `dropped` column counts them before each frame, so
+they are reported as dropped, not missing (--max-dropped limits them).
 
   evaluate.py out/track --truth build/sequences/seed_arm \\
       --max-mean all=0.6 --max-var wrist=0.01 --max-lost 0 --markdown out/track/table.md
@@ -17,7 +20,7 @@ Inputs: TRACK_DIR/joints.csv and SEQUENCE_DIR/ground_truth/joints.csv
 
 Exit status: 0 when every check holds; 1 when a --max-* limit is exceeded
 or a ground-truth frame has no tracker row and stats.csv does not say it was
-skipped (one "FAIL ..." line each on stdout, after the table); 2 on bad input
+skipped or dropped (one "FAIL ..." line each on stdout, after the table); 2 on bad input
 (missing or malformed file, joints that differ between the files, ...: one
 line on stderr naming the file) or a bad command line.
 """
@@ -68,6 +71,7 @@ class Evaluation(NamedTuple):
     missing: List[int]  # ground-truth frames without tracker rows, not marked skipped
     skipped: List[int]  # ground-truth frames without tracker rows that stats.csv marks skipped
     lost: Optional[int]  # frames stats.csv marks lost; None without stats.csv
+    dropped: List[int] = []  # ground-truth frames a live source dropped (stats.csv's `dropped`)
 
 
 class Threshold(NamedTuple):
@@ -112,35 +116,55 @@ def match_truth(track: mimic_csv.JointTrack, truth: mimic_csv.JointTrack,
     return np.searchsorted(truth.frames, track.frames)  # both sorted, track's a subset
 
 
-def evaluate(track_dir: str, truth_dir: str) -> Evaluation:
-    """Reads and compares the files. Raises mimic_csv.CsvError, InputError or OSError."""
+def _first_frames(track: mimic_csv.JointTrack, count: int) -> mimic_csv.JointTrack:
+    kept = track.frames < count
+    return mimic_csv.JointTrack(
+        track.frames[kept], {j: p[kept] for j, p in track.positions.items()},
+        {j: {c: v[kept] for c, v in cols.items()} for j, cols in track.columns.items()})
+
+
+def evaluate(track_dir: str, truth_dir: str, first: Optional[int] = None) -> Evaluation:
+    """Reads and compares the files, over the truth's first `first` frames when
+    given. Raises mimic_csv.CsvError, InputError or OSError."""
     truth_path = os.path.join(truth_dir, "ground_truth", "joints.csv")
     track_path = os.path.join(track_dir, "joints.csv")
     stats_path = os.path.join(track_dir, "stats.csv")
     truth = mimic_csv.read_joints(truth_path)
     track = mimic_csv.read_joints(track_path)
+    if first is not None:
+        truth, track = _first_frames(truth, first), _first_frames(track, first)
     rows = match_truth(track, truth, track_path, truth_path)
 
     lost = None
     skipped_by_tracker = np.zeros(0, dtype=np.int64)
+    dropped_by_source = np.zeros(0, dtype=np.int64)
     # lexists: a dangling link is a broken output folder, not an absent file.
     if os.path.lexists(stats_path):
         stats = mimic_csv.read_stats(stats_path)
-        unknown = np.setdiff1d(stats.frames, truth.frames)
+        in_range = stats.frames < first if first is not None else np.ones(len(stats), bool)
+        unknown = np.setdiff1d(stats.frames[in_range], truth.frames)
         if unknown.size:
             raise InputError(f"{stats_path}: frame {int(unknown[0])} is not in {truth_path} "
                              f"({unknown.size} such frames)")
         status = np.array(stats["status"], dtype=object)
-        lost = int(np.count_nonzero(status == "lost"))
+        lost = int(np.count_nonzero((status == "lost") & in_range))
         skipped_by_tracker = stats.frames[status == "skipped"]
+        if "dropped" in stats.numeric:
+            # Frame k with `dropped` d: frames k-d .. k-1 never reached the tracker.
+            counts = np.nan_to_num(stats.numeric["dropped"]).astype(np.int64)
+            dropped_by_source = np.array(
+                [f for k, d in zip(stats.frames, counts) for f in range(k - d, k)],
+                dtype=np.int64)
 
     absent_frames = np.setdiff1d(truth.frames, track.frames)
     excused = np.isin(absent_frames, skipped_by_tracker)
+    dropped = np.isin(absent_frames, dropped_by_source) & ~excused
     joints = [joint_error(joint, track.positions[joint], truth.positions[joint][rows])
               for joint in truth.positions]
     return Evaluation(track_path, truth_path, joints, len(truth.frames), len(track.frames),
-                      [int(f) for f in absent_frames[~excused]],
-                      [int(f) for f in absent_frames[excused]], lost)
+                      [int(f) for f in absent_frames[~excused & ~dropped]],
+                      [int(f) for f in absent_frames[excused]], lost,
+                      [int(f) for f in absent_frames[dropped]])
 
 
 def table_rows(evaluation: Evaluation) -> List[Tuple[str, ...]]:
@@ -158,6 +182,8 @@ def summary(evaluation: Evaluation) -> str:
     text = (f"frames: {evaluation.evaluated} evaluated of {evaluation.truth_frames} in the "
             f"ground truth, {len(evaluation.missing)} missing, "
             f"{len(evaluation.skipped)} skipped")
+    if evaluation.dropped:
+        text += f", {len(evaluation.dropped)} dropped by the live source"
     if evaluation.lost is not None:
         text += f"; {evaluation.lost} lost (stats.csv)"
     return text
@@ -204,7 +230,7 @@ def _shown(value: float, limit: float) -> str:
 
 
 def failures(evaluation: Evaluation, thresholds: List[Threshold],
-             max_lost: Optional[int]) -> List[str]:
+             max_lost: Optional[int], max_dropped: Optional[int] = None) -> List[str]:
     """One "FAIL ..." line per violated check."""
     lines = []
     if evaluation.missing:
@@ -221,6 +247,8 @@ def failures(evaluation: Evaluation, thresholds: List[Threshold],
                              f"{t.limit:g} {unit}")
     if max_lost is not None and evaluation.lost is not None and evaluation.lost > max_lost:
         lines.append(f"FAIL lost {evaluation.lost} frames > {max_lost}")
+    if max_dropped is not None and len(evaluation.dropped) > max_dropped:
+        lines.append(f"FAIL dropped {len(evaluation.dropped)} frames > {max_dropped}")
     return lines
 
 
@@ -275,6 +303,12 @@ def main(argv=None) -> int:
     parser.add_argument("--max-lost", metavar="N", type=_count,
                         help="fail when stats.csv marks more than N frames lost "
                              "(stats.csv then required)")
+    parser.add_argument("--first", metavar="N", type=_count,
+                        help="evaluate the ground truth's first N frames only (a run that "
+                             "was stopped early)")
+    parser.add_argument("--max-dropped", metavar="N", type=_count,
+                        help="fail when a live source dropped more than N of the ground "
+                             "truth's frames (stats.csv's dropped column)")
     parser.add_argument("--csv", metavar="OUT.csv",
                         help="write joint,frames,mean_mm,variance_cm2,max_mm,rms_mm")
     parser.add_argument("--markdown", metavar="OUT.md", help="write the table as Markdown")
@@ -282,7 +316,7 @@ def main(argv=None) -> int:
     thresholds = args.max_mean + args.max_var + args.max_max
 
     try:
-        evaluation = evaluate(args.track, args.truth)
+        evaluation = evaluate(args.track, args.truth, args.first)
         names = [e.joint for e in evaluation.joints]
         for t in thresholds:
             if t.joint != "all" and t.joint not in names:
@@ -306,7 +340,7 @@ def main(argv=None) -> int:
         return 2
 
     sys.stdout.write(format_plain(evaluation))
-    lines = failures(evaluation, thresholds, args.max_lost)
+    lines = failures(evaluation, thresholds, args.max_lost, args.max_dropped)
     for line in lines:
         print(line)
     return 1 if lines else 0

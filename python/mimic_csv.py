@@ -30,6 +30,7 @@ class Schema(NamedTuple):
     key: Optional[str]  # column naming what a row is about (joint, link); None: one row per frame
     text: Tuple[str, ...] = ()  # columns kept as strings besides frame and key
     extra: bool = False  # whether further (numeric) columns may follow the required ones
+    unknown: Tuple[str, ...] = ()  # numeric columns where nan means "not known"
 
     def is_numeric(self, column: str) -> bool:
         return column != "frame" and column != self.key and column not in self.text
@@ -60,9 +61,10 @@ def read_columns_file(path: str = COLUMNS_FILE) -> Dict[str, Tuple[Tuple[str, ..
 _DEFINED = read_columns_file()
 
 
-def _schema(name: str, key: Optional[str], text: Tuple[str, ...] = ()) -> Schema:
+def _schema(name: str, key: Optional[str], text: Tuple[str, ...] = (),
+            unknown: Tuple[str, ...] = ()) -> Schema:
     required, further = _DEFINED[name]
-    return Schema(name, required, key=key, text=text, extra=bool(further))
+    return Schema(name, required, key=key, text=text, extra=bool(further), unknown=unknown)
 
 
 # Positions in metres in the camera frame; more columns (image u,v in pixels,
@@ -74,8 +76,10 @@ POSES = _schema("poses.csv", key="link")
 MOTION = _schema("motion.csv", key="link")
 # The tracker's per-frame record: status (STATUSES) first, then any numeric
 # columns it measures (ms, iterations, points, residual_rms, ...); `message`
-# (why a frame was lost or skipped) is text.
-STATS = _schema("stats.csv", key=None, text=("status", "message"))
+# (why a frame was lost or skipped) is text. capture_time and latency_ms are
+# nan where no capture time was known.
+STATS = _schema("stats.csv", key=None, text=("status", "message"),
+                unknown=("capture_time", "latency_ms"))
 # ok: tracked; lost: the tracker reports having lost the target; skipped:
 # deliberately not processed (so joints.csv may have no row for it).
 STATUSES = ("ok", "lost", "skipped")
@@ -196,7 +200,7 @@ def read_csv(path: str, schema: Schema) -> Table:
                 except ValueError:
                     raise CsvError(f"{path}: line {line}: column '{column}': "
                                    f"'{fields[column]}' is not a number") from None
-                if not math.isfinite(value):
+                if not math.isfinite(value) and not (math.isnan(value) and column in schema.unknown):
                     raise CsvError(f"{path}: line {line}: column '{column}': "
                                    f"'{fields[column]}' is not finite")
                 numeric[column].append(value)

@@ -302,6 +302,35 @@ class EvaluateTest(unittest.TestCase):
         self.assertEqual(code, 1)
         self.assertEqual(out.splitlines()[-1], "FAIL lost 2 frames > 1")
 
+    def test_frames_a_live_source_dropped_are_not_missing(self):
+        # Frames 1 and 2 never reached the tracker: frame 3's row says 2 were dropped.
+        stats = "frame,status,dropped\n0,ok,0\n3,ok,2\n"
+        track, truth = self.fixture(track_text=joints_csv(tracked(), drop={1, 2}), stats=stats)
+        code, out, _ = self.run_main(track, "--truth", truth)
+        self.assertEqual(code, 0, out)
+        self.assertEqual(out.splitlines()[-1], "frames: 2 evaluated of 4 in the ground truth, "
+                                               "0 missing, 0 skipped, 2 dropped by the live "
+                                               "source; 0 lost (stats.csv)")
+        self.assertEqual(self.run_main(track, "--truth", truth, "--max-dropped", "2")[0], 0)
+        code, out, _ = self.run_main(track, "--truth", truth, "--max-dropped", "1")
+        self.assertEqual(code, 1)
+        self.assertEqual(out.splitlines()[-1], "FAIL dropped 2 frames > 1")
+        # A drop count that does not cover a gap leaves the rest missing.
+        stats = "frame,status,dropped\n0,ok,0\n3,ok,1\n"
+        track, truth = self.fixture(track_text=joints_csv(tracked(), drop={1, 2}), stats=stats)
+        code, out, _ = self.run_main(track, "--truth", truth)
+        self.assertEqual(code, 1)
+        self.assertIn("(frame 1)", out.splitlines()[-1])
+
+    def test_first_frames_only(self):
+        track, truth = self.fixture(stats="frame,status\n0,ok\n1,ok\n2,ok\n3,lost\n")
+        out_csv = os.path.join(self.folder(), "out.csv")
+        code, out, _ = self.run_main(track, "--truth", truth, "--first", "2", "--csv", out_csv)
+        self.assertEqual(code, 0, out)
+        self.assertEqual(out.splitlines()[-1], "frames: 2 evaluated of 2 in the ground truth, "
+                                               "0 missing, 0 skipped; 0 lost (stats.csv)")
+        self.assertLessEqual(abs(self.read_figures(out_csv)["wrist"][1] - 3.5), 1e-9)  # 5, 2
+
     def test_max_lost_needs_stats(self):
         track, truth = self.fixture()
         self.assertBadInput([track, "--truth", truth, "--max-lost", "0"],

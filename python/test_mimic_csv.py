@@ -8,6 +8,7 @@ temporary folder), removed afterwards when every test passed.
 """
 
 import argparse
+import math
 import os
 import shutil
 import sys
@@ -179,10 +180,13 @@ class MimicCsvTest(unittest.TestCase):
             self.assertEqual(schema.extra, bool(further), name)
         # What a tracker writes, header and all, reads back.
         header = ",".join(defined["stats.csv"][0] + defined["stats.csv"][1])
-        path = self.write("stats.csv", header + "\n0,ok,0,1.5,0.1,0.2,1.2,3,100,0.5,\n"
-                          "1,lost,0.033,2,0.1,0.2,1.7,4,9,31,forearm: 9 observation points\n")
+        path = self.write("stats.csv", header + "\n0,ok,0,1.5,0.1,0.2,1.2,3,100,0.5,"
+                          "5012.25,1.75,0,\n1,lost,0.033,2,0.1,0.2,1.7,4,9,31,nan,nan,2,"
+                          "forearm: 9 observation points\n")
         table = mimic_csv.read_stats(path)
         self.assertEqual(list(table["status"]), ["ok", "lost"])
+        self.assertEqual(list(table["dropped"]), [0, 2])
+        self.assertTrue(math.isnan(table["latency_ms"][1]))
         self.assertEqual(table["message"][1], "forearm: 9 observation points")
 
     def test_command_line(self):

@@ -28,13 +28,24 @@ def run_medians(path):
     tracked = np.array([s == "ok" or s == "lost" for s in table["status"]]) & (table.frames > 0)
     if not tracked.any():
         raise mimic_csv.CsvError(f"{path}: no tracked frames")
-    return {step: float(np.median(table[step][tracked])) for step in STEPS}, int(tracked.sum())
+    medians = {step: float(np.median(table[step][tracked])) for step in STEPS}
+    if "latency_ms" in table.numeric and "dropped" in table.numeric:
+        latency = table["latency_ms"][tracked]
+        latency = latency[np.isfinite(latency)]
+        if latency.size:
+            medians["latency"] = (float(np.median(latency)), float(np.percentile(latency, 95)),
+                                  float(np.max(latency)))
+        medians["dropped"] = int(np.nansum(table["dropped"]))
+        medians["handled"] = len(table)
+    return medians, int(tracked.sum())
 
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("stats", nargs="+", help="stats.csv of each run")
     parser.add_argument("--max-ms", type=float, help="fail when the median ms per frame exceeds this")
+    parser.add_argument("--max-latency-ms", type=float,
+                        help="fail when the median latency (capture to estimate) exceeds this")
     args = parser.parse_args(argv)
     try:
         runs = [run_medians(p) for p in args.stats]
@@ -49,10 +60,25 @@ def main(argv=None):
     print(f"median ms per frame: {overall['ms']:.2f} (pyramid {overall['ms_pyramid']:.2f}, "
           f"visibility {overall['ms_visibility']:.2f}, solve {overall['ms_solve']:.2f}; "
           f"{len(runs)} runs)")
+    failed = False
+    for i, (medians, _) in enumerate(runs, 1):
+        if "latency" in medians:
+            median, p95, worst = medians["latency"]
+            share = 100 * medians["dropped"] / (medians["dropped"] + medians["handled"])
+            print(f"run {i}: latency median {median:.1f} ms, 95% {p95:.1f} ms, max {worst:.1f} ms; "
+                  f"{medians['dropped']} frames dropped ({share:.1f} %)")
+    latencies = [m["latency"][0] for m, _ in runs if "latency" in m]
+    if args.max_latency_ms is not None:
+        if not latencies:
+            print("timing: error: --max-latency-ms: no latency_ms column", file=sys.stderr)
+            return 2
+        if np.median(latencies) > args.max_latency_ms:
+            print(f"FAIL median latency {np.median(latencies):.1f} ms > {args.max_latency_ms} ms")
+            failed = True
     if args.max_ms is not None and overall["ms"] > args.max_ms:
         print(f"FAIL median {overall['ms']:.2f} ms per frame > {args.max_ms} ms")
-        return 1
-    return 0
+        failed = True
+    return 1 if failed else 0
 
 
 if __name__ == "__main__":

@@ -79,8 +79,11 @@ void TrackWriter::Write(const FrameEstimate& e) {
   char timing[160];
   std::snprintf(timing, sizeof timing, "%.3f,%.3f,%.3f,%.3f,%d,%d,%.4f", e.ms_total, e.ms_pyramid,
                 e.ms_visibility, e.ms_solve, e.iterations, e.points, e.residual_rms);
+  char capture[96];
+  std::snprintf(capture, sizeof capture, "%.6f,%.3f,%d", e.capture_time, e.latency_ms,
+                e.dropped_before);
   stats_ << k << ',' << TrackStatusName(e.status) << ',' << Fmt(e.timestamp) << ',' << timing
-         << ',' << CsvField(e.message) << '\n';
+         << ',' << capture << ',' << CsvField(e.message) << '\n';
   // Every frame complete on disk before the next one starts.
   joints_.flush();
   motion_.flush();

@@ -18,6 +18,7 @@ endfunction()
 
 mimic_add_test(test_geometry Ceres::ceres)
 mimic_add_test(test_camera opencv_calib3d)
+mimic_add_test(test_click_init opencv_imgproc)
 mimic_add_test(test_command_stream)
 mimic_add_test(test_mesh)
 mimic_add_test(test_model)
@@ -34,3 +35,19 @@ mimic_add_test(test_tracker opencv_imgproc opencv_imgcodecs)
 mimic_add_test(test_csv_columns)
 mimic_add_test(test_v4l2_camera opencv_imgproc opencv_imgcodecs)
 target_sources(test_v4l2_camera PRIVATE fake_v4l2_device.cc)
+mimic_add_test(test_live_source opencv_imgproc opencv_imgcodecs)
+target_sources(test_live_source PRIVATE fake_v4l2_device.cc)
+
+# The live capture path's cost per 640x480 frame (Google Benchmark); the test only checks that it
+# builds and runs (about 2 s): see bench_capture.cc for a measuring run. (0.01 s of timed time
+# would take ~7-9 s: the fake's untimed buffer fill dwarfs the timed Next() of a GREY frame.)
+find_package(benchmark REQUIRED)
+add_executable(bench_capture bench_capture.cc fake_v4l2_device.cc)
+target_link_libraries(bench_capture PRIVATE mimic::mimic mimic_warnings benchmark::benchmark
+  opencv_imgproc opencv_imgcodecs)
+add_test(NAME bench.capture COMMAND bench_capture --benchmark_min_time=0.002)
+# A benchmark that SkipWithError()s (a lost frame, a wrong format) does not change the exit code.
+set_tests_properties(bench.capture PROPERTIES FAIL_REGULAR_EXPRESSION "ERROR OCCURRED")
+# mimic-track on a fake camera, for python/test_live_cli.py.
+add_executable(fake_camera_track fake_camera_track.cc fake_v4l2_device.cc)
+target_link_libraries(fake_camera_track PRIVATE mimic_track_app mimic_warnings opencv_imgproc opencv_imgcodecs)

@@ -601,7 +601,7 @@ TEST(TrackWriter, WritesOneCompleteRowPerFrameAndKeyAtOnce) {
   }
   EXPECT_EQ(std::string(kStatsHeader),
             "frame,status,timestamp,ms,ms_pyramid,ms_visibility,ms_solve,iterations,points,"
-            "residual_rms,message");
+            "residual_rms,capture_time,latency_ms,dropped,message");
 
   const size_t joints = s.model.JointNames().size(), links = s.model.links.size();
   const TrackStatus statuses[] = {TrackStatus::kOk, TrackStatus::kLost, TrackStatus::kSkipped};
@@ -619,6 +619,11 @@ TEST(TrackWriter, WritesOneCompleteRowPerFrameAndKeyAtOnce) {
     e.iterations = 7;
     e.points = 1234;
     e.residual_rms = 1.5;
+    if (k > 0) {  // frame 0 as from a file: no capture time
+      e.capture_time = 100 + k * 0.25;
+      e.latency_ms = 12.5;
+      e.dropped_before = k;
+    }
     writer.Write(e);
 
     // Read back while the writer is alive: everything of frame k is there.
@@ -674,8 +679,11 @@ TEST(TrackWriter, WritesOneCompleteRowPerFrameAndKeyAtOnce) {
     EXPECT_EQ(stats[7], "7");
     EXPECT_EQ(stats[8], "1234");
     EXPECT_NEAR(std::stod(stats[9]), 1.5, 1e-9);
+    EXPECT_EQ(stats[10], k == 0 ? "nan" : std::to_string(100 + k * 0.25));
+    EXPECT_EQ(stats[11], k == 0 ? "nan" : "12.500");
+    EXPECT_EQ(stats[12], std::to_string(e.dropped_before));
     // The message is one field: commas and newlines become ';'.
-    EXPECT_EQ(stats[10], k == 0 ? "" : "why; with a comma;and a newline");
+    EXPECT_EQ(stats[13], k == 0 ? "" : "why; with a comma;and a newline");
   }
 }
 

@@ -6,6 +6,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <cmath>
 #include <opencv2/core.hpp>
 #include <string>
 #include <vector>
@@ -50,6 +51,13 @@ struct FrameEstimate {
   int points = 0;
   double residual_rms = 0;
   double ms_total = 0, ms_pyramid = 0, ms_visibility = 0, ms_solve = 0;
+  // Real time, filled in by whoever knows the source (the tracker does not):
+  // when the frame was captured (Frame::capture_time; for files, when it was
+  // read), the latency from then to this estimate, the frames dropped before
+  // it.
+  double capture_time = NAN;
+  double latency_ms = NAN;
+  int dropped_before = 0;
 };
 
 class Tracker {

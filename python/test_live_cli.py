@@ -1,0 +1,364 @@
+#!/usr/bin/python3
+"""mimic-track on a live camera: a fake V4L2 camera (tests/fake_camera_track.cc,
+mimic-track's own code with the fake behind the V4L2 seam) plays the seed_arm
+sequence on the real clock; and a real camera when MIMIC_TEST_CAMERA names one.
+
+  test_live_cli.py --fake build/bin/fake_camera_track --track build/bin/mimic-track
+      --sequence build/sequences/seed_arm --files-track build/tracks/seed_arm
+      --evaluate python/evaluate.py --tmp build/python/tmp/live_cli [unittest options]
+
+Checks: tracking the whole sequence at 30 fps is as accurate as from its files
+(--files-track, the same tracker on the files) with drops and latency in
+stats.csv; a camera faster than the tracker drops frames, counted and with
+bounded latency; every camera fault gives its one-line error and exit code,
+and the outputs written before it are complete; --list-cameras; --show and
+--init-click refuse to start without a display.
+"""
+
+import argparse
+import glob
+import os
+import signal
+import subprocess
+import sys
+import time
+import unittest
+
+import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import cli_testing  # noqa: E402
+from cli_testing import output, read_text  # noqa: E402
+import mimic_csv  # noqa: E402
+
+FAKE = TRACK = SEQ = FILES_TRACK = EVALUATE = WORK = None  # set by main()
+TIMEOUT_S = 120
+DEVICE = "/dev/video0"  # the fake's path
+OUTPUTS = ("joints.csv", "motion.csv", "poses.csv", "stats.csv")
+ERROR_PREFIX = "mimic-track: error: "
+# Exit codes (mimic-track --help).
+EXIT_STOPPED, EXIT_DISCONNECTED, EXIT_INTERRUPTED = 3, 4, 130
+# The live run may differ from the file run only by the frames it drops.
+SAME_AS_FILES_MM = 0.05
+
+
+def fake_args(frames=None, fps=30, formats="YUYV", extra=()):
+    args = [FAKE, "--frames", SEQ, "--fps", str(fps), "--formats", formats]
+    if frames is not None:
+        args += ["--first", str(frames), "--stop-after", str(frames)]
+    return args + list(extra)
+
+
+def track_args(out, *extra, timeout=0.5):
+    return [DEVICE, "-o", out, "--camera", os.path.join(SEQ, "camera.yaml"),
+            "--model", os.path.join(SEQ, "model.yaml"), "--init", os.path.join(SEQ, "init.yaml"),
+            "--camera-timeout", str(timeout), "--quiet", *extra]
+
+
+def run_fake(fake, track):
+    return subprocess.run([*fake, "--", *track], capture_output=True, text=True,
+                          timeout=TIMEOUT_S)
+
+
+def evaluate(out, *limits):
+    """evaluate.py's exit status and its per-joint means in mm."""
+    table = os.path.join(out, "errors.csv")
+    result = subprocess.run([sys.executable, EVALUATE, out, "--truth", SEQ, "--csv", table,
+                             *limits], capture_output=True, text=True, timeout=TIMEOUT_S)
+    means = {}
+    if os.path.exists(table):
+        for line in read_text(table).splitlines()[1:]:
+            cells = line.split(",")
+            means[cells[0]] = float(cells[2])
+    return result, means
+
+
+class LiveCameraTest(cli_testing.CaseFiles, unittest.TestCase):
+    def out(self):
+        return os.path.join(self.case_dir(), "out")
+
+    def assertCompleteOutputs(self, out):
+        """No partial line in any file, every frame in every file; returns stats.csv."""
+        frames = {}
+        for name in OUTPUTS:
+            path = os.path.join(out, name)
+            text = read_text(path)
+            self.assertTrue(text.endswith("\n"), f"{name} ends in a partial line")
+            lines = text.splitlines()
+            for number, line in enumerate(lines[1:], start=2):
+                self.assertEqual(line.count(","), lines[0].count(","), f"{name}:{number}: {line!r}")
+            schema = mimic_csv.SCHEMAS[name]
+            table = (mimic_csv.read_stats(path) if schema is mimic_csv.STATS
+                     else mimic_csv.read_csv(path, schema))
+            if schema.key is not None:
+                mimic_csv.per_key_rows(table)  # every joint or link in every frame
+            frames[name] = sorted(set(table.frames.tolist()))
+        for name in OUTPUTS:
+            self.assertEqual(frames[name], frames["stats.csv"], name)
+        return mimic_csv.read_stats(os.path.join(out, "stats.csv"))
+
+    def assertLiveStats(self, stats):
+        """Capture times rise, latencies are finite and positive, and every camera
+        frame is either a row or counted as dropped before one."""
+        capture = stats["capture_time"]
+        self.assertTrue(np.all(np.diff(capture) > 0), "capture_time does not rise")
+        self.assertTrue(np.all(np.isfinite(stats["latency_ms"])))
+        self.assertTrue(np.all(stats["latency_ms"] > 0))
+        dropped = stats["dropped"].astype(int)
+        self.assertEqual(int(stats.frames[-1]) + 1, len(stats) + int(dropped.sum()))
+        self.assertTrue(np.all(stats.frames[1:] - stats.frames[:-1] - 1 == dropped[1:]))
+
+    def assertCameraError(self, result, code, *fragments):
+        self.assertEqual(result.returncode, code, output(result))
+        errors = [line for line in result.stderr.splitlines() if line.startswith(ERROR_PREFIX)]
+        self.assertEqual(len(errors), 1, result.stderr)
+        for fragment in fragments:
+            self.assertIn(fragment, errors[0])
+
+    # ---- tracking live ------------------------------------------------------
+
+    def test_seed_arm_at_30_fps_is_as_accurate_as_from_files(self):
+        out = self.out()
+        start = time.monotonic()
+        result = run_fake(fake_args(frames=400), track_args(out))
+        seconds = time.monotonic() - start
+        # The fake goes quiet after the sequence: the camera-stopped ending.
+        self.assertCameraError(result, EXIT_STOPPED, "no frame for 500 ms")
+        self.assertGreater(seconds, 400 / 30, "faster than the camera: frames were queued?")
+        stats = self.assertCompleteOutputs(out)
+        self.assertLiveStats(stats)
+        self.assertEqual(int(stats.frames[-1]), 399)
+        self.assertEqual(set(stats["status"]), {"ok"})
+        live, live_means = evaluate(out, "--max-lost", "0", "--max-dropped", "20")
+        self.assertEqual(live.returncode, 0, output(live))
+        files, file_means = evaluate(FILES_TRACK)
+        self.assertEqual(files.returncode, 0, output(files))
+        for joint, mean in file_means.items():
+            self.assertLess(abs(live_means[joint] - mean), SAME_AS_FILES_MM,
+                            f"{joint}: {live_means[joint]:.3f} mm live, {mean:.3f} from files")
+        latency = np.median(stats["latency_ms"])
+        self.assertLess(latency, 1000 / 30, "median latency above a frame period")
+        print(f"\nlive seed_arm at 30 fps: {len(stats)} frames tracked, "
+              f"{int(stats['dropped'].sum())} dropped, latency median {latency:.1f} ms, "
+              f"max {stats['latency_ms'].max():.1f} ms; means "
+              + ", ".join(f"{j} {m:.3f} (files {file_means[j]:.3f})"
+                          for j, m in live_means.items()) + " mm", file=sys.stderr)
+
+    def test_mjpeg_camera_tracks_within_the_jpeg_error(self):
+        out = self.out()
+        result = run_fake(fake_args(frames=120, formats="MJPG"), track_args(out))
+        self.assertCameraError(result, EXIT_STOPPED)
+        self.assertLiveStats(self.assertCompleteOutputs(out))
+        live, means = evaluate(out, "--first", "120", "--max-lost", "0", "--max-mean", "all=1")
+        self.assertEqual(live.returncode, 0, output(live))
+
+    def test_camera_faster_than_the_tracker_drops_frames_with_bounded_latency(self):
+        out = self.out()
+        # 400 fps: a frame every 2.5 ms against about 6.5 ms of tracking, so
+        # every frame tracked has some dropped before it. The first frame is
+        # held (the person still) while the tracker initialises.
+        result = run_fake(fake_args(extra=["--first", "300", "--hold-first", "200",
+                                           "--stop-after", "500"], fps=400),
+                          track_args(out))
+        self.assertCameraError(result, EXIT_STOPPED)
+        stats = self.assertCompleteOutputs(out)
+        self.assertLiveStats(stats)
+        # Once the arm moves (a still arm tracks in a few iterations, faster),
+        # until the last frame (none come after it to drop).
+        dropped = stats["dropped"][stats.frames > 210][:-1]
+        self.assertGreater(len(dropped), 50)
+        self.assertGreater(np.min(dropped), 0, "a slow tracker saw every frame")
+        self.assertTrue(np.all(np.diff(np.cumsum(dropped)) > 0), "the drop count stalls")
+        # Never a queue: the newest frame is tracked, so capture to estimate is
+        # the tracking time plus at most about one frame period.
+        waited = stats["latency_ms"][1:] - stats["ms"][1:]
+        self.assertLess(np.median(waited), 5, "frames wait before they are tracked")
+        self.assertLess(np.percentile(waited, 95), 15)
+        self.assertNotIn("lost", stats["status"], "the newest frame is still trackable")
+        self.assertIn(f"{int(stats['dropped'].sum())} dropped", result.stderr)
+
+    def test_corrupt_jpeg_frame_is_skipped_and_tracking_goes_on(self):
+        out = self.out()
+        result = run_fake(fake_args(frames=20, formats="MJPG", extra=["--corrupt-frame", "8"]),
+                          track_args(out))
+        self.assertCameraError(result, EXIT_STOPPED)
+        stats = self.assertCompleteOutputs(out)
+        status = dict(zip(stats.frames.tolist(), stats["status"]))
+        self.assertEqual(status.get(8), "skipped", status)
+        self.assertIn("JPEG frame cannot be decoded", result.stderr)
+        self.assertEqual(int(stats.frames[-1]), 19)
+
+    # ---- faults -------------------------------------------------------------
+
+    def test_camera_that_stops_delivering_ends_with_its_code(self):
+        out = self.out()
+        result = run_fake(fake_args(frames=30), track_args(out))
+        self.assertCameraError(result, EXIT_STOPPED,
+                               f"{DEVICE}: no frame for 500 ms (camera stopped delivering)")
+        stats = self.assertCompleteOutputs(out)
+        self.assertEqual(int(stats.frames[-1]), 29)
+
+    def test_unplugged_camera_ends_with_its_code(self):
+        out = self.out()
+        result = run_fake(fake_args(extra=["--first", "60", "--vanish-after", "30"]),
+                          track_args(out))
+        self.assertCameraError(result, EXIT_DISCONNECTED, f"{DEVICE}: disconnected")
+        stats = self.assertCompleteOutputs(out)
+        self.assertEqual(int(stats.frames[-1]), 29)
+        self.assertIn("frames ->", result.stderr)
+
+    def test_signals_stop_cleanly(self):
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            with self.subTest(signal=sig.name):
+                out = os.path.join(self.case_dir(), sig.name)
+                process = subprocess.Popen(
+                    [*fake_args(extra=["--first", "60"]), "--", *track_args(out, timeout=5)],
+                    stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                stats = os.path.join(out, "stats.csv")
+                try:
+                    start = time.monotonic()
+                    while process.poll() is None and time.monotonic() - start < 60:
+                        if os.path.exists(stats) and read_text(stats).count("\n") > 10:
+                            break
+                        time.sleep(0.02)
+                    self.assertIsNone(process.poll(), "ended before it could be interrupted")
+                    process.send_signal(sig)
+                    start = time.monotonic()
+                    _, stderr = process.communicate(timeout=TIMEOUT_S)
+                    self.assertLess(time.monotonic() - start, 2, "slow to stop")
+                finally:
+                    if process.poll() is None:
+                        process.kill()
+                        process.wait()
+                self.assertEqual(process.returncode, EXIT_INTERRUPTED, stderr)
+                self.assertIn("frames before the interruption", stderr)
+                self.assertLiveStats(self.assertCompleteOutputs(out))
+
+    def assertRefusedToOpen(self, fake_extra, *fragments, track_extra=()):
+        out = self.out()
+        result = run_fake(fake_args(frames=5, extra=fake_extra), track_args(out, *track_extra))
+        self.assertCameraError(result, 1, *fragments)
+        self.assertEqual(result.stderr.count("\n"), 1, result.stderr)
+        self.assertFalse(os.path.exists(os.path.join(out, "stats.csv")), "outputs started")
+
+    def test_missing_device(self):
+        self.assertRefusedToOpen(["--path", "/dev/video7"], f"{DEVICE}: no such device")
+
+    def test_busy_device(self):
+        self.assertRefusedToOpen(["--busy"], f"{DEVICE}: busy (another program uses it)")
+
+    def test_not_a_capture_device(self):
+        self.assertRefusedToOpen(["--not-capture"], f"{DEVICE}: not a video capture device")
+
+    def test_format_the_camera_cannot_deliver(self):
+        self.assertRefusedToOpen(["--formats", "RGB3,H264"],
+                                 f"{DEVICE}: delivers none of GREY, YUYV, MJPG (it offers: "
+                                 "RGB3, H264)")
+        self.assertRefusedToOpen(["--formats", "YUYV", "--refuse", "YUYV"],
+                                 f"{DEVICE}: delivers none of GREY, YUYV, MJPG")
+
+    def test_size_other_than_the_calibration(self):
+        out = self.out()
+        result = run_fake([FAKE, "--size", "320x240"], track_args(out))
+        self.assertCameraError(result, 1, f"{DEVICE}: delivers 320x240, but",
+                               "calibrated for 640x480")
+        self.assertFalse(os.path.exists(os.path.join(out, "stats.csv")))
+
+    def test_real_missing_device_names_it(self):
+        result = subprocess.run([TRACK, "/dev/video97", "-o",
+                                 self.out(), "--camera", os.path.join(SEQ, "camera.yaml"),
+                                 "--model", os.path.join(SEQ, "model.yaml"),
+                                 "--init", os.path.join(SEQ, "init.yaml")],
+                                capture_output=True, text=True, timeout=TIMEOUT_S)
+        self.assertCameraError(result, 1, "/dev/video97: no such device")
+
+    # ---- listing and windows -------------------------------------------------
+
+    def test_list_cameras(self):
+        result = run_fake([FAKE, "--formats", "YUYV,MJPG"], ["--list-cameras"])
+        self.assertEqual(result.returncode, 0, output(result))
+        self.assertEqual(result.stdout,
+                         f"{DEVICE}: Fake Camera; YUYV 640x480@30fps; MJPG 640x480@30fps\n")
+        none = run_fake([FAKE, "--no-cameras"], ["--list-cameras"])
+        self.assertEqual(none.returncode, 1, output(none))
+        self.assertEqual(none.stderr, "mimic-track: no cameras found (no /dev/video* device)\n")
+
+    def test_list_cameras_on_this_machine(self):
+        result = subprocess.run([TRACK, "--list-cameras"], capture_output=True, text=True,
+                                timeout=TIMEOUT_S)
+        if glob.glob("/dev/video[0-9]*"):
+            self.assertEqual(result.returncode, 0, output(result))
+            self.assertTrue(result.stdout.startswith("/dev/video"), output(result))
+        else:
+            self.assertEqual(result.returncode, 1, output(result))
+            self.assertIn("no cameras found", result.stderr)
+
+    def test_windows_need_a_display(self):
+        for env_display in ({}, {"DISPLAY": ":97"}):
+            env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+            env.update(env_display)
+            for option in ("--show", "--init-click"):
+                with self.subTest(option=option, display=env_display):
+                    start = time.monotonic()
+                    result = subprocess.run([*fake_args(frames=5), "--",
+                                             *track_args(self.out(), option)],
+                                            capture_output=True, text=True, timeout=30, env=env)
+                    self.assertLess(time.monotonic() - start, 10)
+                    self.assertCameraError(result, 1, f"{option} needs a window, but no display "
+                                           "is available")
+
+    # ---- a real camera ------------------------------------------------------
+
+    def test_real_camera_named_by_MIMIC_TEST_CAMERA(self):
+        device = os.environ.get("MIMIC_TEST_CAMERA", "")
+        if not device:
+            print("\nMIMIC_TEST_CAMERA is not set: the real-camera test did not run "
+                  "(MIMIC_TEST_CAMERA=/dev/video0 ctest -R live.cli runs it)", file=sys.stderr)
+            return
+        listed = subprocess.run([TRACK, "--list-cameras"], capture_output=True, text=True,
+                                timeout=TIMEOUT_S)
+        self.assertEqual(listed.returncode, 0, output(listed))
+        self.assertIn(device + ": ", listed.stdout)
+        out = self.out()
+        result = subprocess.run([TRACK, device, "-o", out, "--size", "640x480",
+                                 "--camera", os.path.join(SEQ, "camera.yaml"),
+                                 "--model", os.path.join(SEQ, "model.yaml"),
+                                 "--init", os.path.join(SEQ, "init.yaml"),
+                                 "--max-frames", "60", "--quiet"],
+                                capture_output=True, text=True, timeout=TIMEOUT_S)
+        # The scene is not the model's arm: what matters is that frames arrive
+        # in order with their timing, whatever the tracker makes of them.
+        self.assertEqual(result.returncode, 0, output(result))
+        stats = self.assertCompleteOutputs(out)
+        self.assertEqual(len(stats), 60)
+        self.assertLiveStats(stats)
+        print(f"\nreal camera {device}: 60 frames, {int(stats['dropped'].sum())} dropped, "
+              f"latency median {np.median(stats['latency_ms']):.1f} ms", file=sys.stderr)
+
+
+def main():
+    global FAKE, TRACK, SEQ, FILES_TRACK, EVALUATE, WORK
+    parser = argparse.ArgumentParser(description="mimic-track on a live (fake or real) camera.",
+                                     epilog="Further arguments go to unittest.")
+    parser.add_argument("--fake", required=True, help="the fake_camera_track binary")
+    parser.add_argument("--track", required=True, help="the mimic-track binary")
+    parser.add_argument("--sequence", required=True, help="the generated seed_arm sequence")
+    parser.add_argument("--files-track", required=True,
+                        help="mimic-track's output on the sequence's files")
+    parser.add_argument("--evaluate", required=True, help="python/evaluate.py")
+    parser.add_argument("--tmp", required=True, help="where to write test files")
+    args, rest = parser.parse_known_args()
+    FAKE, TRACK = os.path.abspath(args.fake), os.path.abspath(args.track)
+    SEQ, FILES_TRACK = os.path.abspath(args.sequence), os.path.abspath(args.files_track)
+    EVALUATE = os.path.abspath(args.evaluate)
+    for option, path in (("--fake", FAKE), ("--track", TRACK)):
+        if not os.access(path, os.X_OK):
+            parser.error(f"{option} {path}: not an executable")
+    if not os.path.isfile(os.path.join(SEQ, "camera.yaml")):
+        parser.error(f"--sequence {args.sequence}: not a sequence folder")
+    WORK = cli_testing.make_work_dir(args.tmp)
+    return cli_testing.run_unittests(WORK, rest)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

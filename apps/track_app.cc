@@ -111,6 +111,7 @@ struct Arguments {
   int max_frames = -1;
   bool quiet = false, list_cameras = false, init_click = false, show = false;
   bool live = false;  // SOURCE is a camera
+  bool camera_options = false;  // --size, --fps or --camera-timeout given
   int width = 0, height = 0;  // camera size asked for; 0: the calibration's
   double fps = 30, camera_timeout = 2;
   TrackerOptions options;
@@ -149,14 +150,17 @@ int Parse(int argc, char** argv, const TrackHooks& hooks, Arguments* a) {
       if (!text(&s) || !ParseSize(s, &a->width, &a->height)) {
         return UsageError("--size needs WIDTHxHEIGHT, e.g. 640x480");
       }
+      a->camera_options = true;
     } else if (arg == "--fps") {
       if (!number(&v) || v <= 0 || v > 1000) return UsageError("--fps needs a number in (0, 1000]");
       a->fps = v;
+      a->camera_options = true;
     } else if (arg == "--camera-timeout") {
       if (!number(&v) || v <= 0 || v > 3600) {
         return UsageError("--camera-timeout needs seconds in (0, 3600]");
       }
       a->camera_timeout = v;
+      a->camera_options = true;
     } else if (arg == "--robot") {
       if (!text(&a->robot)) return UsageError("--robot needs a URDF file");
     } else if (arg == "--send") {
@@ -201,8 +205,9 @@ int Parse(int argc, char** argv, const TrackHooks& hooks, Arguments* a) {
   if (a->output.empty()) return UsageError("no output folder given (-o DIR)");
   if (!a->send.empty() && a->robot.empty()) return UsageError("--send needs --robot URDF");
   a->live = hooks.is_camera(a->source);
-  if (!a->live && (a->width > 0 || a->camera_timeout != 2)) {
-    return UsageError("--size and --camera-timeout are for cameras; " + a->source + " is not one");
+  if (!a->live && a->camera_options) {
+    return UsageError("--size, --fps and --camera-timeout are for cameras; " + a->source +
+                      " is not one");
   }
   // A missing SOURCE is bad input, not a usage mistake (patterns name no file).
   std::error_code ec;

@@ -357,6 +357,11 @@ class TrackCliTest(cli_testing.CaseFiles, unittest.TestCase):
             "bad levels": ([self.seq, "-o", out, "--levels", "0"], "--levels"),
             "bad max frames": ([self.seq, "-o", out, "--max-frames", "x"], "--max-frames"),
             "missing value": ([self.seq, "-o", out, "--camera"], "--camera needs a file"),
+            "bad size": (["/dev/video0", "-o", out, "--size", "640"], "--size needs WIDTHxHEIGHT"),
+            "bad fps": (["/dev/video0", "-o", out, "--fps", "0"], "--fps needs"),
+            "camera options on files": ([self.seq, "-o", out, "--fps", "25"],
+                                        "are for cameras; " + self.seq + " is not one"),
+            "camera without calibration": (["/dev/video0", "-o", out], "--camera is needed"),
         }
         for name, (args, fragment) in cases.items():
             with self.subTest(name):

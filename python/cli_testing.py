@@ -10,6 +10,8 @@ import sys
 import tempfile
 import unittest
 
+import mimic_csv
+
 
 WORK = None  # this run's folder, set by make_work_dir()
 
@@ -47,6 +49,29 @@ def run_unittests(work, unittest_args):
     else:
         print(f"test files kept in {work}", file=sys.stderr)
     return 0 if ok else 1
+
+
+def assert_complete_csvs(case, out, names):
+    """Asserts (with TestCase `case`) that every CSV file `names` in folder `out`
+    ends with a newline, has the header's column count on every row and reads
+    back under its schema, every joint or link in every frame; returns
+    file name -> its sorted frame numbers."""
+    frames = {}
+    for name in names:
+        path = os.path.join(out, name)
+        text = read_text(path)
+        case.assertTrue(text.endswith("\n"), f"{name} ends in a partial line")
+        lines = text.splitlines()
+        columns = lines[0].count(",")
+        for number, line in enumerate(lines[1:], start=2):
+            case.assertEqual(line.count(","), columns, f"{name}: line {number}: {line!r}")
+        schema = mimic_csv.SCHEMAS[name]
+        table = (mimic_csv.read_stats(path) if schema is mimic_csv.STATS
+                 else mimic_csv.read_csv(path, schema))
+        if schema.key is not None:
+            mimic_csv.per_key_rows(table)  # every joint or link in every frame
+        frames[name] = sorted(set(table.frames.tolist()))
+    return frames
 
 
 def output(result):

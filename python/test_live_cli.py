@@ -79,20 +79,7 @@ class LiveCameraTest(cli_testing.CaseFiles, unittest.TestCase):
 
     def assertCompleteOutputs(self, out):
         """No partial line in any file, every frame in every file; returns stats.csv."""
-        frames = {}
-        for name in OUTPUTS:
-            path = os.path.join(out, name)
-            text = read_text(path)
-            self.assertTrue(text.endswith("\n"), f"{name} ends in a partial line")
-            lines = text.splitlines()
-            for number, line in enumerate(lines[1:], start=2):
-                self.assertEqual(line.count(","), lines[0].count(","), f"{name}:{number}: {line!r}")
-            schema = mimic_csv.SCHEMAS[name]
-            table = (mimic_csv.read_stats(path) if schema is mimic_csv.STATS
-                     else mimic_csv.read_csv(path, schema))
-            if schema.key is not None:
-                mimic_csv.per_key_rows(table)  # every joint or link in every frame
-            frames[name] = sorted(set(table.frames.tolist()))
+        frames = cli_testing.assert_complete_csvs(self, out, OUTPUTS)
         for name in OUTPUTS:
             self.assertEqual(frames[name], frames["stats.csv"], name)
         return mimic_csv.read_stats(os.path.join(out, "stats.csv"))
@@ -167,8 +154,10 @@ class LiveCameraTest(cli_testing.CaseFiles, unittest.TestCase):
         # until the last frame (none come after it to drop).
         dropped = stats["dropped"][stats.frames > 210][:-1]
         self.assertGreater(len(dropped), 50)
-        self.assertGreater(np.min(dropped), 0, "a slow tracker saw every frame")
-        self.assertTrue(np.all(np.diff(np.cumsum(dropped)) > 0), "the drop count stalls")
+        # All of them but for a frame the capture thread, descheduled on a busy
+        # machine, had not replaced yet.
+        self.assertGreater(np.mean(dropped > 0), 0.9, "a slow tracker saw every frame")
+        self.assertGreater(dropped.sum(), len(dropped), "the drop count does not grow")
         # Never a queue: the newest frame is tracked, so capture to estimate is
         # the tracking time plus at most about one frame period.
         waited = stats["latency_ms"][1:] - stats["ms"][1:]

@@ -327,21 +327,7 @@ class TrackCliTest(cli_testing.CaseFiles, unittest.TestCase):
 
         # No partial line anywhere: every file ends with a newline and every
         # row has the header's column count.
-        frames = {}
-        for name in OUTPUTS:
-            path = os.path.join(out, name)
-            text = read_text(path)
-            self.assertTrue(text.endswith("\n"), f"{name} ends in a partial line")
-            lines = text.splitlines()
-            columns = lines[0].count(",")
-            for number, line in enumerate(lines[1:], start=2):
-                self.assertEqual(line.count(","), columns, f"{name}: line {number}: {line!r}")
-            schema = mimic_csv.SCHEMAS[name]
-            table = (mimic_csv.read_stats(path) if schema is mimic_csv.STATS
-                     else mimic_csv.read_csv(path, schema))
-            if schema.key is not None:
-                mimic_csv.per_key_rows(table)  # every joint or link in every frame
-            frames[name] = sorted(set(table.frames.tolist()))
+        frames = cli_testing.assert_complete_csvs(self, out, OUTPUTS)
         for name in OUTPUTS:
             self.assertEqual(frames[name], list(range(done)), name)
 

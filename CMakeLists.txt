@@ -50,6 +50,7 @@ add_library(mimic
   src/camera.cc
   src/click_init.cc
   src/command_stream.cc
+  src/display.cc
   src/frame_source.cc
   src/geometry.cc
   src/initialize.cc

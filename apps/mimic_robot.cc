@@ -14,6 +14,7 @@
 #include <string>
 
 #include "mimic/command_stream.h"
+#include "mimic/display.h"
 #include "mimic/error.h"
 #include "mimic/robot.h"
 #include "mimic/robot_view.h"
@@ -120,8 +121,9 @@ int main(int argc, char** argv) {
   if (urdf.empty()) return UsageError("--robot is needed");
   if (listen.empty() == csv.empty()) return UsageError("give either --listen or --csv");
   if (output.empty() && !show) return UsageError("nothing to do: give -o PATH and/or --show");
-  if (show && !std::getenv("DISPLAY") && !std::getenv("WAYLAND_DISPLAY")) {
-    std::fprintf(stderr, "mimic-robot: error: --show needs a display (DISPLAY is not set)\n");
+  if (show && !mimic::MissingDisplay().empty()) {
+    std::fprintf(stderr, "mimic-robot: error: --show needs a window, but %s\n",
+                 mimic::MissingDisplay().c_str());
     return 1;
   }
   std::signal(SIGINT, OnSignal);

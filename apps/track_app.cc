@@ -3,13 +3,12 @@
 // Writes joints.csv, motion.csv, poses.csv and stats.csv as frames finish.
 #include "track_app.h"
 
-#include <sys/stat.h>
-
 #include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
 #include <csignal>
+#include <cstdint>
 #include <cstdio>
 #include <cstdlib>
 #include <deque>
@@ -24,6 +23,7 @@
 
 #include "mimic/click_init.h"
 #include "mimic/command_stream.h"
+#include "mimic/display.h"
 #include "mimic/error.h"
 #include "mimic/frame_source.h"
 #include "mimic/initialize.h"
@@ -76,9 +76,15 @@ constexpr char kUsage[] =
 constexpr int kExitCameraStopped = 3;
 constexpr int kExitCameraDisconnected = 4;
 constexpr int kExitInterrupted = 130;
+// A camera's first frames may be corrupt (MJPEG cameras starting up).
+constexpr int kFirstFrameTries = 30;
 
 std::atomic<bool> g_stop{false};
-extern "C" void OnSignal(int) { g_stop = true; }
+// The first signal asks for a clean stop; a second one ends the process at once.
+extern "C" void OnSignal(int signal_number) {
+  g_stop = true;
+  std::signal(signal_number, SIG_DFL);
+}
 
 int UsageError(const std::string& message) {
   std::fprintf(stderr, "mimic-track: %s\n%s", message.c_str(), kUsage);
@@ -233,26 +239,11 @@ int Parse(int argc, char** argv, const TrackHooks& hooks, Arguments* a) {
   return 0;
 }
 
-// OpenCV's GTK windows end the process when there is no display to open, so
-// look first. Returns "" when one is available, else why not.
-std::string MissingDisplay() {
-  const char* x11 = std::getenv("DISPLAY");
-  const char* wayland = std::getenv("WAYLAND_DISPLAY");
-  if ((x11 == nullptr || *x11 == '\0') && (wayland == nullptr || *wayland == '\0')) {
-    return "no display is available (neither DISPLAY nor WAYLAND_DISPLAY is set)";
-  }
-  if (x11 != nullptr && x11[0] == ':') {  // a local X server listens on its socket
-    const std::string number = std::string(x11 + 1).substr(0, std::string(x11 + 1).find('.'));
-    struct stat info {};
-    if (stat(("/tmp/.X11-unix/X" + number).c_str(), &info) != 0 &&
-        (wayland == nullptr || *wayland == '\0')) {
-      return std::string("no display is available (DISPLAY=") + x11 + " has no X server)";
-    }
-  }
-  return "";
-}
-
 constexpr char kWindow[] = "mimic";
+
+// What a window or overlay shows of a frame: its colour image, or its grey
+// one when the camera was asked for grey only.
+const cv::Mat& Shown(const Frame& frame) { return frame.color.empty() ? frame.grey : frame.color; }
 
 struct ClickState {
   JointClicker* clicker;
@@ -273,6 +264,19 @@ bool ClickJoints(const cv::Mat& image, const Model& model, const Camera& camera,
                  InitData* init) {
   JointClicker clicker(InitJointNames(model));
   ClickState state{&clicker};
+  // The pose the clicks give; false with why when they give none (two joints
+  // on one pixel).
+  auto place = [&](ModelPose* pose, std::string* why) {
+    InitData clicked = *init;
+    clicked.joint_pixels = clicker.Pixels();
+    try {
+      *pose = ForwardKinematics(model, InitialArticulation(model, camera, clicked));
+      return true;
+    } catch (const Error& e) {
+      *why = e.what();
+      return false;
+    }
+  };
   cv::namedWindow(kWindow, cv::WINDOW_AUTOSIZE | cv::WINDOW_GUI_NORMAL);
   cv::setMouseCallback(kWindow, OnMouse, &state);
   for (;;) {
@@ -280,25 +284,32 @@ bool ClickJoints(const cv::Mat& image, const Model& model, const Camera& camera,
     if (state.changed) {
       state.changed = false;
       cv::Mat shown = clicker.Draw(image);
+      ModelPose pose;
+      std::string why;
       if (clicker.Complete()) {
-        InitData clicked = *init;
-        clicked.joint_pixels = clicker.Pixels();
-        try {
-          const ModelPose pose = ForwardKinematics(model, InitialArticulation(model, camera, clicked));
+        if (place(&pose, &why)) {
           shown = clicker.Draw(DrawOverlay(image, model, camera, pose, ""));
-        } catch (const Error& e) {  // e.g. two joints on one pixel: redo
-          cv::putText(shown, e.what(), {10, shown.rows - 12}, cv::FONT_HERSHEY_SIMPLEX, 0.5,
-                      {0, 0, 255}, 1, cv::LINE_AA);
+        } else {
+          cv::putText(shown, why + "; r: redo", {10, shown.rows - 12}, cv::FONT_HERSHEY_SIMPLEX,
+                      0.5, {0, 0, 255}, 1, cv::LINE_AA);
         }
       }
       cv::imshow(kWindow, shown);
     }
     const int key = cv::waitKey(30);
+    // Closing the window is cancelling.
+    if (cv::getWindowProperty(kWindow, cv::WND_PROP_VISIBLE) < 1) return false;
     const JointClicker::Action action = clicker.Key(key);
     if (action == JointClicker::Action::kCancelled) return false;
     if (action == JointClicker::Action::kConfirmed) {
-      init->joint_pixels = clicker.Pixels();
-      return true;
+      // Checked now, not at the last drawing: a click may have come with the key.
+      ModelPose pose;
+      std::string why;
+      if (place(&pose, &why)) {
+        init->joint_pixels = clicker.Pixels();
+        cv::destroyWindow(kWindow);
+        return true;
+      }
     }
     if (action != JointClicker::Action::kNone) state.changed = true;
   }
@@ -339,24 +350,57 @@ void LiveProgress(const FrameEstimate& e, double fps, int64_t dropped_total) {
   std::fflush(stderr);
 }
 
+// A calibration for WIDTH x HEIGHT at the same aspect ratio: the pinhole
+// scaled (pixel centres at integer coordinates), distortion unchanged (it acts
+// on normalised coordinates).
+bool ScaleCalibration(int width, int height, Camera* camera) {
+  if (static_cast<int64_t>(width) * camera->height != static_cast<int64_t>(height) * camera->width) {
+    return false;
+  }
+  const double s = static_cast<double>(width) / camera->width;
+  camera->fx *= s;
+  camera->fy *= s;
+  camera->cx = (camera->cx + 0.5) * s - 0.5;
+  camera->cy = (camera->cy + 0.5) * s - 0.5;
+  camera->width = width;
+  camera->height = height;
+  return true;
+}
+
+// A camera is read through LatestFrameSource (its own thread; *LIVE and
+// *V4L2 are set), anything else directly. CAMERA is scaled to the size the
+// camera delivers when that differs from the calibration's at the same
+// aspect ratio.
 std::unique_ptr<FrameSource> OpenSource(const Arguments& args, const TrackHooks& hooks,
-                                        const Camera& camera, const V4l2Camera** v4l2) {
+                                        Camera* camera, LatestFrameSource** live,
+                                        const V4l2Camera** v4l2) {
   if (!args.live) return OpenFrameSource(args.source);
   V4l2Options options;
-  options.width = args.width > 0 ? args.width : camera.width;
-  options.height = args.height > 0 ? args.height : camera.height;
+  options.width = args.width > 0 ? args.width : camera->width;
+  options.height = args.height > 0 ? args.height : camera->height;
   options.fps = args.fps;
   options.timeout_ms = static_cast<int>(std::lround(args.camera_timeout * 1000));
   options.color = !args.overlay.empty() || args.show || args.init_click;
   auto device = std::make_unique<V4l2Camera>(args.source, options, hooks.device);
-  if (device->width() != camera.width || device->height() != camera.height) {
-    throw Error(args.source + ": delivers " + std::to_string(device->width()) + "x" +
-                std::to_string(device->height()) + ", but " + args.camera + " is calibrated for " +
-                std::to_string(camera.width) + "x" + std::to_string(camera.height) +
-                " (ask for that with --size, or calibrate at this size)");
+  const int calibrated_width = camera->width, calibrated_height = camera->height;
+  if (device->width() != camera->width || device->height() != camera->height) {
+    if (!ScaleCalibration(device->width(), device->height(), camera)) {
+      throw Error(args.source + ": delivers " + std::to_string(device->width()) + "x" +
+                  std::to_string(device->height()) + ", but " + args.camera +
+                  " is calibrated for " + std::to_string(calibrated_width) + "x" +
+                  std::to_string(calibrated_height) +
+                  ", another aspect ratio (ask for a size with --size, or calibrate at this one)");
+    }
+    if (!args.quiet) {
+      std::fprintf(stderr, "mimic-track: %s is calibrated for %dx%d: scaled to the camera's %dx%d\n",
+                   args.camera.c_str(), calibrated_width, calibrated_height, camera->width,
+                   camera->height);
+    }
   }
   *v4l2 = device.get();
-  return std::make_unique<LatestFrameSource>(std::move(device), &g_stop);
+  auto latest = std::make_unique<LatestFrameSource>(std::move(device), &g_stop);
+  *live = latest.get();
+  return latest;
 }
 
 int ListCamerasCommand(const TrackHooks& hooks) {
@@ -402,24 +446,54 @@ int RunTrack(int argc, char** argv, const TrackHooks& given_hooks) {
 
   int frames_done = 0, lost = 0, skipped = 0;
   bool user_quit = false;
+  LatestFrameSource* live = nullptr;
   const V4l2Camera* v4l2 = nullptr;
   std::unique_ptr<FrameSource> source;
+  bool source_ended = false;  // Next() said kEnd: the camera's fault, if any, is final
   std::string end_reason;
+  // Why a camera ended, read once its thread is stopped; kNone unless it ended by itself.
+  auto camera_fault = [&] {
+    if (live != nullptr) live->Stop();
+    return source_ended && v4l2 != nullptr ? v4l2->last_fault() : V4l2Fault::kNone;
+  };
+  auto exit_code = [](V4l2Fault fault) {
+    return fault == V4l2Fault::kTimeout ? kExitCameraStopped : kExitCameraDisconnected;
+  };
   try {
-    const Camera camera = LoadCamera(args.camera);
+    Camera camera = LoadCamera(args.camera);
     InitData init;
     if (!args.init.empty()) init = LoadInit(args.init);
     const Model model = ScaleModel(LoadModel(args.model), init.dimensions);
-    source = OpenSource(args, hooks, camera, &v4l2);
-    if (args.live && !args.quiet) std::fprintf(stderr, "mimic-track: %s\n", source->Description().c_str());
+    source = OpenSource(args, hooks, &camera, &live, &v4l2);
+    if (live && !args.quiet) std::fprintf(stderr, "mimic-track: %s\n", source->Description().c_str());
 
+    // The first frame: a camera's first frames may be corrupt (MJPEG), so it
+    // gets a few tries; a file's first frame must be readable.
     Frame frame;
     std::string why;
-    const FrameStatus first = source->Next(&frame, &why);
-    if (first == FrameStatus::kEnd) {
-      throw Error(why.empty() || why == "interrupted" ? args.source + ": holds no frames" : why);
+    FrameStatus first = source->Next(&frame, &why);
+    for (int tries = 1; live && first == FrameStatus::kUnreadable && tries < kFirstFrameTries;
+         ++tries) {
+      first = source->Next(&frame, &why);
     }
-    if (first == FrameStatus::kUnreadable) throw Error("the first frame cannot be read: " + why);
+    if (first == FrameStatus::kEnd) {
+      source_ended = true;
+      if (g_stop) {
+        std::fprintf(stderr, "mimic-track: interrupted before the first frame; nothing written\n");
+        return kExitInterrupted;
+      }
+      const V4l2Fault fault = camera_fault();
+      if (fault != V4l2Fault::kNone) {
+        std::fprintf(stderr, "mimic-track: error: %s\n", why.c_str());
+        return exit_code(fault);
+      }
+      throw Error(args.source + ": holds no frames");
+    }
+    if (first == FrameStatus::kUnreadable) {
+      throw Error(live ? "the first " + std::to_string(kFirstFrameTries) +
+                             " frames cannot be read: " + why
+                       : "the first frame cannot be read: " + why);
+    }
     if (frame.grey.cols != camera.width || frame.grey.rows != camera.height) {
       throw Error(frame.name + ": " + std::to_string(frame.grey.cols) + "x" +
                   std::to_string(frame.grey.rows) + " differs from " + args.camera + ": " +
@@ -438,12 +512,9 @@ int RunTrack(int argc, char** argv, const TrackHooks& given_hooks) {
       teleoperator = std::make_unique<Teleoperator>(*robot, ArmOf(*robot, args.robot), tracker.model());
     }
     if (!args.send.empty()) sender = std::make_unique<CommandSender>(args.send);
-    if (args.init_click) {
-      const cv::Mat shown = frame.color.empty() ? frame.grey : frame.color;
-      if (!ClickJoints(shown, tracker.model(), camera, &init)) {
-        std::fprintf(stderr, "mimic-track: initialisation cancelled; nothing tracked\n");
-        return g_stop ? kExitInterrupted : 1;
-      }
+    if (args.init_click && !ClickJoints(Shown(frame), tracker.model(), camera, &init)) {
+      std::fprintf(stderr, "mimic-track: initialisation cancelled; nothing written\n");
+      return g_stop ? kExitInterrupted : 1;
     }
     TrackWriter writer(args.output, tracker.model(), camera);
     std::unique_ptr<RobotJointsWriter> robot_writer;
@@ -466,7 +537,7 @@ int RunTrack(int argc, char** argv, const TrackHooks& given_hooks) {
       ++frames_done;
       if (e.status == TrackStatus::kLost) ++lost;
       if (e.status == TrackStatus::kSkipped) ++skipped;
-      const cv::Mat& image = from.color.empty() ? from.grey : from.color;
+      const cv::Mat& image = Shown(from);
       if ((overlay || args.show) && !image.empty()) {
         const cv::Mat drawn = DrawOverlay(image, tracker.model(), camera, e.pose,
                                           "frame " + std::to_string(e.frame) + " " +
@@ -475,12 +546,15 @@ int RunTrack(int argc, char** argv, const TrackHooks& given_hooks) {
         if (args.show) {
           cv::imshow(kWindow, drawn);
           const int key = cv::waitKey(1) & 0xff;
-          if (key == 'q' || key == 27) user_quit = true;
+          // q, Esc or the window closed: the user is done.
+          if (key == 'q' || key == 27 || cv::getWindowProperty(kWindow, cv::WND_PROP_VISIBLE) < 1) {
+            user_quit = true;
+          }
         }
       }
       return e;
     };
-    emit(tracker.Initialise(frame.grey, init, frame.timestamp), frame);
+    emit(tracker.Initialise(frame.grey, init, frame.timestamp, frame.index), frame);
 
     const int total = args.max_frames > 0 && source->FrameCount() > 0
                           ? std::min(args.max_frames, source->FrameCount())
@@ -490,6 +564,7 @@ int RunTrack(int argc, char** argv, const TrackHooks& given_hooks) {
     while (!g_stop && !user_quit && (args.max_frames < 0 || frames_done < args.max_frames)) {
       const FrameStatus status = source->Next(&frame, &why);
       if (status == FrameStatus::kEnd) {
+        source_ended = !g_stop;
         end_reason = why;
         break;
       }
@@ -502,9 +577,9 @@ int RunTrack(int argc, char** argv, const TrackHooks& given_hooks) {
         e = emit(tracker.Track(frame.grey, frame.index, frame.timestamp), frame);
       }
       if (args.quiet) continue;
-      if (args.live) {
+      if (live) {
         rate.Tick(MonotonicNow());
-        LiveProgress(e, rate.Fps(), static_cast<const LatestFrameSource&>(*source).dropped_total());
+        LiveProgress(e, rate.Fps(), live->dropped_total());
       } else {
         const double seconds =
             std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
@@ -515,20 +590,12 @@ int RunTrack(int argc, char** argv, const TrackHooks& given_hooks) {
   } catch (const std::exception& e) {
     if (!args.quiet && frames_done > 0) std::fprintf(stderr, "\n");
     std::fprintf(stderr, "mimic-track: error: %s\n", e.what());
-    // A camera that failed before the first frame still says which way.
-    if (v4l2 != nullptr && v4l2->last_fault() == V4l2Fault::kTimeout) return kExitCameraStopped;
-    if (v4l2 != nullptr && v4l2->last_fault() == V4l2Fault::kDisconnected) {
-      return kExitCameraDisconnected;
-    }
+    if (live != nullptr) live->Stop();
     return 1;
   }
-  std::string dropped;
-  if (args.live) {
-    dropped = ", " +
-              std::to_string(static_cast<const LatestFrameSource&>(*source).dropped_total()) +
-              " dropped";
-  }
-  const V4l2Fault fault = g_stop || v4l2 == nullptr ? V4l2Fault::kNone : v4l2->last_fault();
+  const V4l2Fault fault = camera_fault();
+  const std::string dropped =
+      live ? ", " + std::to_string(live->dropped_total()) + " dropped" : std::string();
   if (!args.quiet || g_stop || fault != V4l2Fault::kNone) {
     std::fprintf(stderr, "mimic-track: %d frames%s -> %s (%d lost, %d skipped%s)\n", frames_done,
                  g_stop ? " before the interruption" : "", args.output.c_str(), lost, skipped,
@@ -537,7 +604,7 @@ int RunTrack(int argc, char** argv, const TrackHooks& given_hooks) {
   if (g_stop) return kExitInterrupted;
   if (fault != V4l2Fault::kNone) {
     std::fprintf(stderr, "mimic-track: error: %s\n", end_reason.c_str());
-    return fault == V4l2Fault::kTimeout ? kExitCameraStopped : kExitCameraDisconnected;
+    return exit_code(fault);
   }
   return 0;
 }

@@ -18,6 +18,7 @@ and the outputs written before it are complete; --list-cameras; --show and
 import argparse
 import glob
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -196,32 +197,64 @@ class LiveCameraTest(cli_testing.CaseFiles, unittest.TestCase):
         self.assertEqual(int(stats.frames[-1]), 29)
         self.assertIn("frames ->", result.stderr)
 
+    def interrupt(self, sig, fake_extra, rows_before=10, timeout=5):
+        """Runs the fake camera, sends SIG once stats.csv has ROWS_BEFORE rows (or
+        after 1 s when ROWS_BEFORE is 0); asserts a prompt exit 130; returns
+        (stderr, output folder)."""
+        out = os.path.join(self.case_dir(), sig.name + "_" + str(rows_before))
+        process = subprocess.Popen(
+            [*fake_args(extra=fake_extra), "--", *track_args(out, timeout=timeout)],
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        stats = os.path.join(out, "stats.csv")
+        try:
+            start = time.monotonic()
+            while process.poll() is None and time.monotonic() - start < 60:
+                if rows_before == 0 and time.monotonic() - start > 1:
+                    break
+                if (rows_before and os.path.exists(stats)
+                        and read_text(stats).count("\n") > rows_before):
+                    break
+                time.sleep(0.02)
+            time.sleep(0.3 if rows_before else 0)  # a quiet camera is now waited for
+            self.assertIsNone(process.poll(), "ended before it could be interrupted")
+            process.send_signal(sig)
+            start = time.monotonic()
+            _, stderr = process.communicate(timeout=TIMEOUT_S)
+            # Well before the camera timeout: the wait for the camera is woken.
+            self.assertLess(time.monotonic() - start, min(2, timeout / 2), "slow to stop")
+        finally:
+            if process.poll() is None:
+                process.kill()
+                process.wait()
+        self.assertEqual(process.returncode, EXIT_INTERRUPTED, stderr)
+        return stderr, out
+
     def test_signals_stop_cleanly(self):
         for sig in (signal.SIGINT, signal.SIGTERM):
             with self.subTest(signal=sig.name):
-                out = os.path.join(self.case_dir(), sig.name)
-                process = subprocess.Popen(
-                    [*fake_args(extra=["--first", "60"]), "--", *track_args(out, timeout=5)],
-                    stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-                stats = os.path.join(out, "stats.csv")
-                try:
-                    start = time.monotonic()
-                    while process.poll() is None and time.monotonic() - start < 60:
-                        if os.path.exists(stats) and read_text(stats).count("\n") > 10:
-                            break
-                        time.sleep(0.02)
-                    self.assertIsNone(process.poll(), "ended before it could be interrupted")
-                    process.send_signal(sig)
-                    start = time.monotonic()
-                    _, stderr = process.communicate(timeout=TIMEOUT_S)
-                    self.assertLess(time.monotonic() - start, 2, "slow to stop")
-                finally:
-                    if process.poll() is None:
-                        process.kill()
-                        process.wait()
-                self.assertEqual(process.returncode, EXIT_INTERRUPTED, stderr)
+                stderr, out = self.interrupt(sig, ["--first", "60"])
                 self.assertIn("frames before the interruption", stderr)
                 self.assertLiveStats(self.assertCompleteOutputs(out))
+
+    def test_signal_while_the_camera_is_quiet(self):
+        stderr, out = self.interrupt(signal.SIGTERM, ["--first", "15", "--stop-after", "15"],
+                                     rows_before=14, timeout=20)
+        self.assertIn("15 frames before the interruption", stderr)
+        self.assertLiveStats(self.assertCompleteOutputs(out))
+
+    def test_signal_before_the_first_frame(self):
+        stderr, out = self.interrupt(signal.SIGINT, ["--first", "5", "--stop-after", "0"],
+                                     rows_before=0, timeout=20)
+        self.assertIn("interrupted before the first frame; nothing written", stderr)
+        self.assertFalse(os.path.exists(os.path.join(out, "stats.csv")))
+
+    def test_corrupt_first_frames_are_waited_out(self):
+        out = self.out()
+        result = run_fake(fake_args(frames=20, formats="MJPG", extra=["--corrupt-frame", "0"]),
+                          track_args(out))
+        self.assertCameraError(result, EXIT_STOPPED)
+        stats = self.assertCompleteOutputs(out)
+        self.assertEqual(int(stats.frames[0]), 1)  # the first readable frame initialises
 
     def assertRefusedToOpen(self, fake_extra, *fragments, track_extra=()):
         out = self.out()
@@ -246,11 +279,29 @@ class LiveCameraTest(cli_testing.CaseFiles, unittest.TestCase):
         self.assertRefusedToOpen(["--formats", "YUYV", "--refuse", "YUYV"],
                                  f"{DEVICE}: delivers none of GREY, YUYV, MJPG")
 
-    def test_size_other_than_the_calibration(self):
+    def test_half_size_camera_uses_the_calibration_scaled(self):
         out = self.out()
-        result = run_fake([FAKE, "--size", "320x240"], track_args(out))
-        self.assertCameraError(result, 1, f"{DEVICE}: delivers 320x240, but",
-                               "calibrated for 640x480")
+        # init.yaml's pixels at half size (pixel centres at integer coordinates).
+        init = re.sub(r"^(\s*[uv]: )(\S+)$",
+                      lambda m: f"{m.group(1)}{(float(m.group(2)) + 0.5) * 0.5 - 0.5!r}",
+                      read_text(os.path.join(SEQ, "init.yaml")), flags=re.MULTILINE)
+        init_path = self.write("init_half.yaml", init)
+        args = track_args(out)
+        args[args.index("--init") + 1] = init_path
+        args.remove("--quiet")
+        result = run_fake(fake_args(frames=60, extra=["--scale", "0.5"]), args)
+        self.assertCameraError(result, EXIT_STOPPED)
+        self.assertIn("is calibrated for 640x480: scaled to the camera's 320x240", result.stderr)
+        self.assertLiveStats(self.assertCompleteOutputs(out))
+        # Half the pixels: within a few millimetres still.
+        live, _ = evaluate(out, "--first", "60", "--max-lost", "0", "--max-mean", "all=3")
+        self.assertEqual(live.returncode, 0, output(live))
+
+    def test_size_of_another_aspect_ratio(self):
+        out = self.out()
+        result = run_fake([FAKE, "--size", "320x200"], track_args(out))
+        self.assertCameraError(result, 1, f"{DEVICE}: delivers 320x200, but",
+                               "is calibrated for 640x480, another aspect ratio")
         self.assertFalse(os.path.exists(os.path.join(out, "stats.csv")))
 
     def test_real_missing_device_names_it(self):
@@ -309,10 +360,13 @@ class LiveCameraTest(cli_testing.CaseFiles, unittest.TestCase):
         self.assertEqual(listed.returncode, 0, output(listed))
         self.assertIn(device + ": ", listed.stdout)
         out = self.out()
-        result = subprocess.run([TRACK, device, "-o", out, "--size", "640x480",
+        # The seed's 640x480 calibration (scaled to the camera's size when its
+        # aspect ratio is 4:3); --min-gradient 0 so that any scene gives the
+        # model observation points.
+        result = subprocess.run([TRACK, device, "-o", out,
                                  "--camera", os.path.join(SEQ, "camera.yaml"),
                                  "--model", os.path.join(SEQ, "model.yaml"),
-                                 "--init", os.path.join(SEQ, "init.yaml"),
+                                 "--init", os.path.join(SEQ, "init.yaml"), "--min-gradient", "0",
                                  "--max-frames", "60", "--quiet"],
                                 capture_output=True, text=True, timeout=TIMEOUT_S)
         # The scene is not the model's arm: what matters is that frames arrive

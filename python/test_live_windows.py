@@ -31,7 +31,7 @@ import mimic_csv  # noqa: E402
 FAKE = SEQ = EVALUATE = WORK = None  # set by main()
 DISPLAY = None  # ":N" of the Xvfb this run started
 TIMEOUT_S = 120
-HOLD = 150  # frames the fake shows the first frame before it plays: 5 s to click
+HOLD = 300  # frames the fake shows the first frame before it plays: 10 s to click
 FRAMES = 90  # of the sequence it then plays
 WINDOW = "mimic"
 
@@ -128,18 +128,29 @@ class LiveWindowsTest(cli_testing.CaseFiles, unittest.TestCase):
                 for line in read_text(table).splitlines()[1:]}
 
     def window(self, process):
-        """The id of mimic-track's window once it shows."""
+        """The id of mimic-track's window once it shows the frame (clicks before
+        that would miss it)."""
         start = time.monotonic()
         while time.monotonic() - start < 30 and process.poll() is None:
-            found = xdotool("search", "--name", f"^{WINDOW}$")
+            # This process's: an earlier test's window may not be gone yet.
+            found = xdotool("search", "--pid", process.pid, "--name", f"^{WINDOW}$")
             if found.returncode == 0 and found.stdout.strip():
-                return found.stdout.split()[0]
+                window = found.stdout.split()[0]
+                if "Geometry: 640x480" in xdotool("getwindowgeometry", window).stdout:
+                    time.sleep(0.2)  # drawn, too
+                    return window
             time.sleep(0.1)
         self.fail(f"no window named {WINDOW} appeared{self.finish(process, wait=False)}")
 
     @staticmethod
     def finish(process, wait=True):
-        stdout, stderr = process.communicate(timeout=TIMEOUT_S if wait else 5)
+        """Waits for the process (killing it after a while); its exit and output."""
+        try:
+            stdout, stderr = process.communicate(timeout=(HOLD + FRAMES) / 30 + 30 if wait else 5)
+        except subprocess.TimeoutExpired:
+            process.kill()
+            stdout, stderr = process.communicate()
+            stderr += "\n(killed: it did not end)"
         return f"\nexit {process.returncode}\nstdout:\n{stdout}\nstderr:\n{stderr}"
 
     def click(self, window, u, v):
@@ -151,6 +162,23 @@ class LiveWindowsTest(cli_testing.CaseFiles, unittest.TestCase):
     def key(self, window, name):
         self.assertEqual(xdotool("key", "--window", window, name).returncode, 0)
         time.sleep(0.2)
+
+    @staticmethod
+    def press_until(window, name, done):
+        """Sends key NAME until done() holds (up to 10 times, a second apart): a
+        key sent while the window redraws can be lost (Xvfb, no window manager),
+        and these keys do no harm twice."""
+        for _ in range(10):
+            xdotool("key", "--window", window, name)
+            start = time.monotonic()
+            while time.monotonic() - start < 1:
+                if done():
+                    return
+                time.sleep(0.05)
+
+    def confirm(self, window, out):
+        """Enter, until tracking starts."""
+        self.press_until(window, "Return", lambda: os.path.exists(os.path.join(out, "stats.csv")))
 
     def assertTracksLikeTheFile(self, process, out):
         details = self.finish(process)
@@ -173,7 +201,7 @@ class LiveWindowsTest(cli_testing.CaseFiles, unittest.TestCase):
         window = self.window(process)
         for u, v in init_pixels():
             self.click(window, u, v)
-        self.key(window, "Return")
+        self.confirm(window, out)
         self.assertTracksLikeTheFile(process, out)
 
     def test_redo_and_undo(self):
@@ -189,14 +217,14 @@ class LiveWindowsTest(cli_testing.CaseFiles, unittest.TestCase):
         self.click(window, 600, 50)
         self.key(window, "u")  # take the wrong wrist back
         self.click(window, *joints[2])
-        self.key(window, "Return")
+        self.confirm(window, out)
         self.assertTracksLikeTheFile(process, out)
 
     def test_escape_cancels_with_nothing_written(self):
         process, out = self.start("--init-click", init=False)
         window = self.window(process)
         self.click(window, *init_pixels()[0])
-        self.key(window, "Escape")
+        self.press_until(window, "Escape", lambda: process.poll() is not None)
         details = self.finish(process)
         self.assertEqual(process.returncode, 1, details)
         self.assertIn("initialisation cancelled", details)
@@ -213,7 +241,7 @@ class LiveWindowsTest(cli_testing.CaseFiles, unittest.TestCase):
             time.sleep(0.05)
         geometry = xdotool("getwindowgeometry", window).stdout
         self.assertIn("640x480", geometry)  # the frame, at its size, nothing around it
-        self.key(window, "q")
+        self.press_until(window, "q", lambda: process.poll() is not None)
         details = self.finish(process)
         self.assertEqual(process.returncode, 0, details)
         table = mimic_csv.read_stats(stats)

@@ -1,6 +1,7 @@
 #include "mimic/live_source.h"
 
 #include <chrono>
+#include <exception>
 #include <utility>
 
 namespace mimic {
@@ -11,12 +12,22 @@ LatestFrameSource::LatestFrameSource(std::unique_ptr<FrameSource> source,
   thread_ = std::thread(&LatestFrameSource::Run, this);
 }
 
-LatestFrameSource::~LatestFrameSource() {
-  {
+LatestFrameSource::~LatestFrameSource() { Stop(); }
+
+void LatestFrameSource::Stop() {
+  std::call_once(stopped_, [this] {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      stop_ = true;
+    }
+    source_->Cancel();
+    thread_.join();
     std::lock_guard<std::mutex> lock(mutex_);
-    stop_ = true;
-  }
-  thread_.join();
+    if (!ended_) {
+      ended_ = true;
+      end_error_ = "interrupted";
+    }
+  });
 }
 
 void LatestFrameSource::Run() {
@@ -28,7 +39,13 @@ void LatestFrameSource::Run() {
     // Read outside the lock: the wait for the camera must not block Next().
     Frame frame;
     std::string error;
-    const FrameStatus status = source_->Next(&frame, &error);
+    FrameStatus status;
+    try {
+      status = source_->Next(&frame, &error);
+    } catch (const std::exception& e) {  // would end the process on this thread
+      status = FrameStatus::kEnd;
+      error = e.what();
+    }
     std::lock_guard<std::mutex> lock(mutex_);
     if (status == FrameStatus::kEnd) {
       ended_ = true;

@@ -70,7 +70,8 @@ FrameEstimate Tracker::Record(int frame, double timestamp, const ModelPose& prev
   return e;
 }
 
-FrameEstimate Tracker::Initialise(const cv::Mat& grey, const InitData& init, double timestamp) {
+FrameEstimate Tracker::Initialise(const cv::Mat& grey, const InitData& init, double timestamp,
+                                  int frame) {
   const auto start = Clock::now();
   pose_ = ForwardKinematics(model_, InitialArticulation(model_, camera_, init));
   const ImagePyramid pyramid(grey, camera_, options_.pyramid_levels, /*with_gradients=*/true,
@@ -89,7 +90,9 @@ FrameEstimate Tracker::Initialise(const cv::Mat& grey, const InitData& init, dou
   texture_ = ProjectTexture(model_, camera_, pose_, grey);
   last_motion_.assign(model_.links.size(), LinkMotion{});
   covariance_.assign(model_.links.size(), Eigen::Matrix<double, 6, 6>::Zero());
-  FrameEstimate e = Record(0, timestamp, pose_);
+  last_frame_ = frame;
+  last_step_ = 1;
+  FrameEstimate e = Record(frame, timestamp, pose_);
   e.motion.assign(model_.links.size(), LinkMotion{});  // exactly zero, as the contract says
   e.points = static_cast<int>(points_.size());
   e.ms_total = MsSince(start);
@@ -118,13 +121,16 @@ FrameEstimate Tracker::Track(const cv::Mat& grey, int frame, double timestamp) {
                              options_.smoothing_sigma);
   const double ms_pyramid = MsSince(start);
 
-  // Prediction: every link repeats its last motion; children stay on their
-  // parent's joint.
+  // Prediction: every link repeats its last motion, at the same speed over
+  // however many frames have passed; children stay on their parent's joint.
   const ModelPose previous = pose_;
   ModelPose predicted = pose_;
+  const double speed_up = frame > last_frame_ ? double(frame - last_frame_) / last_step_ : 1.0;
   for (size_t l = 0; l < model_.links.size(); ++l) {
     Rigid3d& p = predicted.cam_from_link[l];
-    const LinkMotion& m = options_.predict_motion ? last_motion_[l] : LinkMotion{};
+    LinkMotion m = options_.predict_motion ? last_motion_[l] : LinkMotion{};
+    m.rotation *= speed_up;
+    m.translation *= speed_up;
     p.rotation = RotationFromVector(m.rotation) * p.rotation;
     const int parent = model_.links[l].parent;
     p.translation = parent < 0 ? Eigen::Vector3d(p.translation + m.translation)
@@ -237,6 +243,8 @@ FrameEstimate Tracker::Track(const cv::Mat& grey, int frame, double timestamp) {
   for (size_t l = 0; l < model_.links.size(); ++l) {
     last_motion_[l] = record.status == TrackStatus::kOk ? record.motion[l] : LinkMotion{};
   }
+  if (frame > last_frame_) last_step_ = frame - last_frame_;
+  last_frame_ = frame;
   record.ms_pyramid = ms_pyramid;
   record.ms_visibility = ms_visibility;
   record.ms_solve = ms_solve;

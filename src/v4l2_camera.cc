@@ -3,7 +3,9 @@
 #include <fcntl.h>
 #include <libv4l2.h>
 #include <linux/videodev2.h>
+#include <sys/eventfd.h>
 #include <sys/mman.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <cerrno>
@@ -180,6 +182,8 @@ void V4l2Camera::Setup() {
                 ": invalid camera options (size, fps, buffers and "
                 "timeout must be > 0)");
   }
+  wake_fd_ = eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC);
+  if (wake_fd_ < 0) throw Error(path_ + ": eventfd failed (" + std::strerror(errno) + ")");
   // Non-blocking, so that draining queued frames never waits.
   fd_ = device_->Open(path_, O_RDWR | O_NONBLOCK);
   if (fd_ < 0) throw Error(path_ + ": " + OpenErrorCause(errno));
@@ -264,7 +268,17 @@ void V4l2Camera::StartStreaming() {
   streaming_ = true;
 }
 
+void V4l2Camera::Cancel() {
+  cancelled_ = true;
+  const uint64_t one = 1;
+  if (wake_fd_ >= 0) [[maybe_unused]] const ssize_t written = write(wake_fd_, &one, sizeof one);
+}
+
 void V4l2Camera::Release() noexcept {
+  if (wake_fd_ >= 0) {
+    close(wake_fd_);
+    wake_fd_ = -1;
+  }
   if (fd_ < 0) return;
   if (streaming_) {
     int type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
@@ -301,6 +315,11 @@ FrameStatus V4l2Camera::End(V4l2Fault fault, const std::string& message, std::st
 
 FrameStatus V4l2Camera::Next(Frame* frame, std::string* error) {
   if (fault_ != V4l2Fault::kNone) return End(fault_, fault_message_, error);
+  auto interrupted = [error] {
+    if (error != nullptr) *error = "interrupted";
+    return FrameStatus::kEnd;
+  };
+  if (cancelled_) return interrupted();
   const std::string timeout_message = path_ + ": no frame for " +
                                       std::to_string(options_.timeout_ms) +
                                       " ms (camera stopped delivering)";
@@ -321,10 +340,11 @@ FrameStatus V4l2Camera::Next(Frame* frame, std::string* error) {
     const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
                           deadline - std::chrono::steady_clock::now())
                           .count();
-    pollfd p{fd_, POLLIN, 0};
-    const int r = device_->Poll(&p, 1, static_cast<int>(std::max<int64_t>(left, 0)));
+    pollfd p[2] = {{fd_, POLLIN, 0}, {wake_fd_, POLLIN, 0}};
+    const int r = device_->Poll(p, 2, static_cast<int>(std::max<int64_t>(left, 0)));
     if (r < 0 && errno == EINTR) continue;
-    if (r < 0 || (p.revents & (POLLERR | POLLHUP | POLLNVAL)) != 0) {
+    if (cancelled_) return interrupted();
+    if (r < 0 || (p[0].revents & (POLLERR | POLLHUP | POLLNVAL)) != 0) {
       return End(V4l2Fault::kDisconnected, gone_message, error);
     }
     if (r == 0) return End(V4l2Fault::kTimeout, timeout_message, error);
@@ -359,7 +379,8 @@ FrameStatus V4l2Camera::Next(Frame* frame, std::string* error) {
   } else {
     // Some drivers leave the sequence number at 0: then only the drops counted here are known.
     const uint32_t step = buf.sequence - last_sequence_;  // wraps like the driver's
-    const int gap = step > 0 && step < (1u << 30) ? static_cast<int>(step) : dropped + 1;
+    // A jump of a million frames or more (hours) is a driver's reset, not drops.
+    const int gap = step > 0 && step < (1u << 20) ? static_cast<int>(step) : dropped + 1;
     frame->index = last_index_ + gap;
     frame->dropped_before = gap - 1;
   }

@@ -4,7 +4,7 @@
 //   fake_camera_track [FAKE OPTIONS] -- MIMIC-TRACK ARGUMENTS
 //
 // The fake plays FRAMES (an image folder or sequence folder, grey; its first
-// N with --first; after holding the first one for --hold-first frames) on the
+// N with --first; resized by --scale; after holding the first one for --hold-first frames) on the
 // real clock at --fps, as the pixel formats --formats lists, and can refuse
 // formats, be busy, not capture, go quiet or vanish after N frames.
 #include <cstdio>
@@ -12,6 +12,8 @@
 #include <sstream>
 #include <string>
 #include <vector>
+
+#include <opencv2/imgproc.hpp>
 
 #include "fake_v4l2_device.h"
 #include "mimic/error.h"
@@ -31,7 +33,7 @@ std::vector<std::string> Split(const std::string& list) {
 
 int Usage(const std::string& why) {
   std::fprintf(stderr,
-               "fake_camera_track: %s\nusage: fake_camera_track [--frames DIR [--first N]] [--fps F] "
+               "fake_camera_track: %s\nusage: fake_camera_track [--frames DIR [--first N] [--scale S]] [--fps F] "
                "[--formats A,B] [--refuse A,B] [--size WxH] [--busy] [--not-capture] "
                "[--hold-first N] [--stop-after N] [--vanish-after N] [--corrupt-frame K] [--path P] "
                "[--no-cameras] -- MIMIC-TRACK ARGS\n",
@@ -48,6 +50,7 @@ int main(int argc, char** argv) {
   config.height = 480;
   std::string frames;
   int first = -1;  // frames to load from FRAMES, -1: all
+  double scale = 1;  // FRAMES resized by this factor
   bool no_cameras = false;
   int i = 1;
   for (; i < argc; ++i) {
@@ -72,6 +75,8 @@ int main(int argc, char** argv) {
         frames = value;
       } else if (arg == "--hold-first") {
         config.hold_first = std::atoi(value.c_str());
+      } else if (arg == "--scale") {
+        scale = std::atof(value.c_str());
       } else if (arg == "--first") {
         first = std::atoi(value.c_str());
       } else if (arg == "--fps") {
@@ -104,6 +109,9 @@ int main(int argc, char** argv) {
       mimic::Frame frame;
       while ((first < 0 || static_cast<int>(config.frames.size()) < first) &&
              source->Next(&frame) == mimic::FrameStatus::kOk) {
+        if (scale != 1) {
+          cv::resize(frame.grey, frame.grey, cv::Size(), scale, scale, cv::INTER_AREA);
+        }
         config.frames.push_back(frame.grey);
       }
     } catch (const mimic::Error& e) {

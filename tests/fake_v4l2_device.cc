@@ -3,6 +3,7 @@
 #include "fake_v4l2_device.h"
 
 #include <linux/videodev2.h>
+#include <poll.h>
 #include <sys/mman.h>
 
 #include <algorithm>
@@ -162,17 +163,27 @@ void FakeV4l2Device::Advance(double seconds) {
 }
 
 int FakeV4l2Device::Poll(pollfd* fds, nfds_t nfds, int timeout_ms) {
-  if (nfds != 1 || fds[0].fd != kFd) return Fail(EINVAL);
+  if (nfds < 1 || fds[0].fd != kFd) return Fail(EINVAL);
+  // Descriptors after the camera's are real ones (V4l2Camera's wake-up eventfd): polled for real,
+  // and waited on instead of sleeping, so that they wake a waiting Poll() as they would a real one.
+  pollfd* others = fds + 1;
+  const nfds_t other_count = nfds - 1;
   SyncClock();
   const int64_t deadline = now_ns_ + static_cast<int64_t>(timeout_ms) * 1000000;
   for (;;) {
     DeliverDue();
     fds[0].revents = gone_ ? POLLERR | POLLHUP : !done_.empty() ? POLLIN : 0;
-    if (fds[0].revents != 0) return 1;
+    const int ready = other_count > 0 ? ::poll(others, other_count, 0) : 0;
+    if (fds[0].revents != 0 || ready > 0) return (fds[0].revents != 0 ? 1 : 0) + std::max(ready, 0);
     if (now_ns_ >= deadline) return 0;
     const int64_t until = Quiet() ? deadline : std::min(deadline, DueTime(next_frame_));
     if (config_.real_time) {
-      std::this_thread::sleep_for(std::chrono::nanoseconds(until - now_ns_));
+      const int64_t wait_ns = until - now_ns_;
+      if (other_count > 0) {
+        ::poll(others, other_count, static_cast<int>((wait_ns + 999999) / 1000000));
+      } else {
+        std::this_thread::sleep_for(std::chrono::nanoseconds(wait_ns));
+      }
       SyncClock();
     } else {
       now_ns_ = until;
@@ -282,8 +293,10 @@ int FakeV4l2Device::Ioctl(int fd, unsigned long request, void* arg) {
       const Buffer& b = buffers_[i];
       buf->index = i;
       buf->bytesused = b.bytesused;
-      buf->sequence = b.sequence;
-      buf->flags = V4L2_BUF_FLAG_MAPPED | V4L2_BUF_FLAG_DONE | V4L2_BUF_FLAG_TIMESTAMP_MONOTONIC;
+      buf->sequence = config_.sequence_stuck ? 0 : b.sequence;
+      buf->flags = V4L2_BUF_FLAG_MAPPED | V4L2_BUF_FLAG_DONE |
+                   (config_.clock_not_monotonic ? V4L2_BUF_FLAG_TIMESTAMP_UNKNOWN
+                                                : V4L2_BUF_FLAG_TIMESTAMP_MONOTONIC);
       buf->timestamp.tv_sec = b.time_ns / 1000000000;
       buf->timestamp.tv_usec = (b.time_ns % 1000000000) / 1000;
       buf->length = static_cast<uint32_t>(b.data.size());

@@ -32,6 +32,8 @@ struct FakeCameraConfig {
   int stop_after = -1;               // frames delivered before it goes quiet (-1: never)
   int vanish_after = -1;             // frames delivered before it is unplugged (-1: never)
   int corrupt_frame = -1;            // this frame's MJPEG bytes are garbage
+  bool sequence_stuck = false;       // buffers' sequence numbers stay 0 (some drivers)
+  bool clock_not_monotonic = false;  // timestamps not flagged as the monotonic clock's
   double clock_start = 1000;         // the monotonic clock at construction, seconds
   // Run on the real monotonic clock (MonotonicNow()) instead: Poll() sleeps until a frame is due,
   // frames fall due while the consumer works, Advance() and clock_start do nothing. For tests of

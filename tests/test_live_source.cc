@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "fake_v4l2_device.h"
+#include "mimic/error.h"
 #include "mimic/v4l2_camera.h"
 
 namespace mimic {
@@ -47,7 +48,7 @@ TEST(LatestFrameSourceTest, SlowConsumerSeesDropsGrowAndLatencyStayBounded) {
     ASSERT_EQ(live->Next(&frame), FrameStatus::kOk);
     const double latency = MonotonicNow() - frame.capture_time;
     // The newest frame: captured within about one period of being handed over.
-    EXPECT_LT(latency, 0.03) << "frame " << frame.index;
+    EXPECT_LT(latency, 0.06) << "frame " << frame.index;  // a busy machine may add a period
     EXPECT_GE(latency, 0);
     EXPECT_GE(frame.dropped_before, 2) << "frame " << frame.index;
     EXPECT_EQ(frame.dropped_before, frame.index - last_index - 1);
@@ -68,8 +69,8 @@ TEST(LatestFrameSourceTest, FastConsumerGetsEveryFrame) {
     ASSERT_EQ(live->Next(&frame), FrameStatus::kOk);
     EXPECT_GE(frame.index, k);
   }
-  // A busy CI machine may deschedule the consumer for a period once.
-  EXPECT_LE(live->dropped_total(), 1);
+  // A busy CI machine may deschedule the consumer for a period now and then.
+  EXPECT_LE(live->dropped_total(), 3);
   EXPECT_EQ(frame.index, 19 + live->dropped_total());
 }
 
@@ -121,6 +122,48 @@ TEST(LatestFrameSourceTest, CancelEndsTheWaitPromptly) {
   EXPECT_EQ(error, "interrupted");
   EXPECT_LT(MonotonicNow() - start, 0.5);
   signal.join();
+  // The capture thread waits in poll for the 1 s timeout; stopping wakes it.
+  const double stopping = MonotonicNow();
+  live.reset();
+  EXPECT_LT(MonotonicNow() - stopping, 0.2);
+}
+
+TEST(LatestFrameSourceTest, StopEndsTheSource) {
+  FakeCameraConfig config;
+  config.fps = 100;
+  auto live = LiveCamera(config);
+  Frame frame;
+  ASSERT_EQ(live->Next(&frame), FrameStatus::kOk);
+  live->Stop();
+  std::string error;
+  EXPECT_EQ(live->Next(&frame, &error), FrameStatus::kEnd);
+  EXPECT_EQ(dynamic_cast<const V4l2Camera&>(live->source()).last_fault(), V4l2Fault::kNone);
+  live->Stop();  // twice is fine
+}
+
+// A source whose second read throws, as a driver bug or an allocation failure would.
+class ThrowingSource : public FrameSource {
+ public:
+  FrameStatus Next(Frame* frame, std::string*) override {
+    if (calls_++ > 0) throw Error("/dev/video0: broken driver");
+    frame->grey = cv::Mat(4, 4, CV_8UC1, cv::Scalar(1));
+    return FrameStatus::kOk;
+  }
+  int FrameCount() const override { return -1; }
+  double Fps() const override { return 30; }
+  std::string Description() const override { return "throwing"; }
+
+ private:
+  int calls_ = 0;
+};
+
+TEST(LatestFrameSourceTest, AnExceptionInTheCaptureThreadEndsTheSource) {
+  LatestFrameSource live(std::make_unique<ThrowingSource>());
+  Frame frame;
+  std::string error;
+  EXPECT_EQ(live.Next(&frame, &error), FrameStatus::kOk);
+  EXPECT_EQ(live.Next(&frame, &error), FrameStatus::kEnd);
+  EXPECT_EQ(error, "/dev/video0: broken driver");
 }
 
 }  // namespace

@@ -1,8 +1,10 @@
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <memory>
 #include <opencv2/imgproc.hpp>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "fake_v4l2_device.h"
@@ -222,6 +224,54 @@ TEST(V4l2CameraTest, CaptureTimeIsTheDriversMonotonicTimestamp) {
     ASSERT_EQ(rig.camera->Next(&frame), FrameStatus::kOk);
     EXPECT_NEAR(frame.capture_time, 5000 + (k + 1) / config.fps, 2e-6);
   }
+}
+
+TEST(V4l2CameraTest, WithoutSequenceNumbersOnlyTheDropsSeenHereCount) {
+  FakeCameraConfig config;
+  config.sequence_stuck = true;
+  Rig rig = Open(config);
+  Frame frame;
+  ASSERT_EQ(rig.camera->Next(&frame), FrameStatus::kOk);
+  for (int i = 1; i <= 3; ++i) {
+    rig.fake->Advance(3 / config.fps);
+    ASSERT_EQ(rig.camera->Next(&frame), FrameStatus::kOk);
+    EXPECT_EQ(frame.index, 3 * i);  // numbered by what was drained here
+    EXPECT_EQ(frame.dropped_before, 2);
+  }
+  ASSERT_EQ(rig.camera->Next(&frame), FrameStatus::kOk);
+  EXPECT_EQ(frame.index, 10);
+  EXPECT_EQ(frame.dropped_before, 0);
+}
+
+TEST(V4l2CameraTest, ANonMonotonicDriverClockFallsBackToTheDequeueTime) {
+  FakeCameraConfig config;
+  config.clock_not_monotonic = true;  // and its clock reads 1000 s, far from ours
+  Rig rig = Open(config);
+  Frame frame;
+  ASSERT_EQ(rig.camera->Next(&frame), FrameStatus::kOk);
+  EXPECT_NEAR(frame.capture_time, MonotonicNow(), 0.5);
+}
+
+TEST(V4l2CameraTest, CancelEndsAWaitingNextWithoutAFault) {
+  FakeCameraConfig config;
+  config.real_time = true;
+  config.stop_after = 1;
+  V4l2Options options;
+  options.timeout_ms = 5000;
+  Rig rig = Open(config, options);
+  Frame frame;
+  ASSERT_EQ(rig.camera->Next(&frame), FrameStatus::kOk);
+  std::thread canceller([&] {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    rig.camera->Cancel();
+  });
+  const double start = MonotonicNow();
+  std::string error;
+  EXPECT_EQ(rig.camera->Next(&frame, &error), FrameStatus::kEnd);
+  EXPECT_LT(MonotonicNow() - start, 1.0);  // not the 5 s timeout
+  EXPECT_EQ(error, "interrupted");
+  EXPECT_EQ(rig.camera->last_fault(), V4l2Fault::kNone);
+  canceller.join();
 }
 
 TEST(V4l2CameraTest, GreyOnlyCamerasSkipTheColourImage) {

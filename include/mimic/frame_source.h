@@ -46,6 +46,10 @@ class FrameSource {
   virtual int FrameCount() const = 0;
   virtual double Fps() const = 0;
   virtual std::string Description() const = 0;
+  // From another thread: a Next() waiting for a frame (a camera's) returns
+  // kEnd soon, and so does every Next() after it. Sources that never wait
+  // need not do anything.
+  virtual void Cancel() {}
 };
 
 // Opens SOURCE: a sequence folder (see IsSequenceFolder; its frames/ are

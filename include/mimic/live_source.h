@@ -24,7 +24,7 @@ class LatestFrameSource : public FrameSource {
   // when *CANCEL becomes true (a signal handler's flag; may be null).
   explicit LatestFrameSource(std::unique_ptr<FrameSource> source,
                              const std::atomic<bool>* cancel = nullptr);
-  ~LatestFrameSource() override;  // stops the thread; waits for the source's current Next()
+  ~LatestFrameSource() override;  // Stop()
   LatestFrameSource(const LatestFrameSource&) = delete;
   LatestFrameSource& operator=(const LatestFrameSource&) = delete;
 
@@ -38,8 +38,12 @@ class LatestFrameSource : public FrameSource {
   double Fps() const override { return source_->Fps(); }
   std::string Description() const override { return source_->Description(); }
 
+  // Ends the capture: cancels the source's waiting Next() and joins the
+  // thread. Next() returns kEnd afterwards.
+  void Stop();
+
   // The wrapped source; use what changes while streaming only after Next()
-  // returned kEnd.
+  // returned kEnd or after Stop().
   const FrameSource& source() const { return *source_; }
   int64_t dropped_total() const;  // the sum of Frame::dropped_before handed over
 
@@ -49,6 +53,7 @@ class LatestFrameSource : public FrameSource {
   std::unique_ptr<FrameSource> source_;
   const std::atomic<bool>* cancel_;
   std::thread thread_;
+  std::once_flag stopped_;
   mutable std::mutex mutex_;
   std::condition_variable changed_;
   bool stop_ = false;   // guarded by mutex_

@@ -64,10 +64,12 @@ class Tracker {
  public:
   Tracker(const Model& model, const Camera& camera, const TrackerOptions& options);
 
-  // Steps 1-3 on the first frame (8-bit grey): place the model from the
-  // init data, texture it, select observation points. Throws mimic::Error
-  // on a bad init (names the field) or when no link gets enough points.
-  FrameEstimate Initialise(const cv::Mat& grey, const InitData& init, double timestamp = 0);
+  // Steps 1-3 on the first frame (8-bit grey), numbered FRAME: place the
+  // model from the init data, texture it, select observation points. Throws
+  // mimic::Error on a bad init (names the field) or when no link gets enough
+  // points.
+  FrameEstimate Initialise(const cv::Mat& grey, const InitData& init, double timestamp = 0,
+                           int frame = 0);
   // Steps 4-6 on the next frame (8-bit grey, the camera's size).
   FrameEstimate Track(const cv::Mat& grey, int frame, double timestamp);
   // A frame that could not be read: the pose stays, the record says why.
@@ -88,6 +90,9 @@ class Tracker {
   Renderer renderer_;
   ModelPose pose_;
   std::vector<LinkMotion> last_motion_;  // for the prediction
+  // The frame numbers last_motion_ spans, so that the prediction scales with
+  // the gap to the next frame (a live camera's drops make gaps uneven).
+  int last_frame_ = 0, last_step_ = 1;
   std::vector<Eigen::Matrix<double, 6, 6>> covariance_;  // per link, of its last estimate
   std::vector<ObservationPoint> points_;
   std::vector<std::vector<int>> points_of_link_;

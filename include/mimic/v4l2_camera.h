@@ -5,6 +5,7 @@
 
 #include <poll.h>
 
+#include <atomic>
 #include <cstddef>
 #include <cstdint>
 #include <memory>
@@ -67,6 +68,9 @@ class V4l2Camera : public FrameSource {
   V4l2Camera& operator=(const V4l2Camera&) = delete;
 
   FrameStatus Next(Frame* frame, std::string* error = nullptr) override;
+  // Wakes a Next() waiting in poll (error "interrupted", no fault): for
+  // stopping a capture thread without waiting for the timeout.
+  void Cancel() override;
   int FrameCount() const override { return -1; }
   double Fps() const override { return fps_; }
   std::string Description() const override;
@@ -97,6 +101,8 @@ class V4l2Camera : public FrameSource {
   V4l2Options options_;
   std::shared_ptr<V4l2Device> device_;
   int fd_ = -1;
+  int wake_fd_ = -1;  // an eventfd Cancel() writes to; Next() polls it beside the camera
+  std::atomic<bool> cancelled_{false};
   bool streaming_ = false;
   std::vector<Buffer> buffers_;
   std::string card_;

@@ -446,6 +446,25 @@ bool SamePose(const ModelPose& a, const ModelPose& b) {
   return true;
 }
 
+// A live camera drops frames: the prediction keeps each link's speed over
+// the gap, so the estimate after a gap of three starts nearer and converges
+// sooner than when the gap is not known (the frame numbered as the next).
+TEST(Tracker, PredictionScalesWithTheFrameGap) {
+  const Scenario& s = SeedArm();
+  const std::vector<std::vector<JointPosition>> truth = ScenarioJointTrack(s);
+  const int last = 20, gap = 3;
+  Tracker known = TrackedTo(last), unknown = TrackedTo(last);
+  const int k = last + gap;
+  const FrameEstimate with_gap = known.Track(SeedFrame(k), k, k / s.fps);
+  const FrameEstimate without = unknown.Track(SeedFrame(k), last + 1, k / s.fps);
+  ASSERT_EQ(with_gap.status, TrackStatus::kOk) << with_gap.message;
+  ASSERT_EQ(without.status, TrackStatus::kOk) << without.message;
+  RecordProperty("iterations_with_gap", with_gap.iterations);
+  RecordProperty("iterations_without", without.iterations);
+  EXPECT_LT(with_gap.iterations, without.iterations);
+  EXPECT_LT(MaxJointError(with_gap, truth[k]), 2e-3);
+}
+
 TEST(Tracker, WrongFramesAreSkippedAndTrackingGoesOn) {
   const Scenario& s = SeedArm();
   const std::vector<std::vector<JointPosition>> truth = ScenarioJointTrack(s);

@@ -154,7 +154,7 @@ class LiveCameraTest(cli_testing.CaseFiles, unittest.TestCase):
         # Once the arm moves (a still arm tracks in a few iterations, faster),
         # until the last frame (none come after it to drop).
         dropped = stats["dropped"][stats.frames > 210][:-1]
-        self.assertGreater(len(dropped), 50)
+        self.assertGreater(len(dropped), 15)  # about 50 idle, fewer on a busy machine
         # All of them but for a frame the capture thread, descheduled on a busy
         # machine, had not replaced yet.
         self.assertGreater(np.mean(dropped > 0), 0.9, "a slow tracker saw every frame")

@@ -6,6 +6,7 @@ import os
 import re
 import shutil
 import struct
+import subprocess
 import sys
 import tempfile
 import unittest
@@ -72,6 +73,21 @@ def assert_complete_csvs(case, out, names):
             mimic_csv.per_key_rows(table)  # every joint or link in every frame
         frames[name] = sorted(set(table.frames.tolist()))
     return frames
+
+
+def evaluate_means(evaluate_py, out, truth, *options, timeout=120):
+    """Runs evaluate.py on tracker output OUT against sequence TRUTH with OPTIONS
+    (limits); returns (the finished process, joint -> mean error in mm read from
+    its --csv table, empty when it wrote none)."""
+    table = os.path.join(out, "errors.csv")
+    result = subprocess.run([sys.executable, evaluate_py, out, "--truth", truth, "--csv", table,
+                             *map(str, options)], capture_output=True, text=True, timeout=timeout)
+    means = {}
+    if os.path.exists(table):
+        for line in read_text(table).splitlines()[1:]:
+            cells = line.split(",")
+            means[cells[0]] = float(cells[2])
+    return result, means
 
 
 def output(result):

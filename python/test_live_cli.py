@@ -62,16 +62,8 @@ def run_fake(fake, track):
 
 
 def evaluate(out, *limits):
-    """evaluate.py's exit status and its per-joint means in mm."""
-    table = os.path.join(out, "errors.csv")
-    result = subprocess.run([sys.executable, EVALUATE, out, "--truth", SEQ, "--csv", table,
-                             *limits], capture_output=True, text=True, timeout=TIMEOUT_S)
-    means = {}
-    if os.path.exists(table):
-        for line in read_text(table).splitlines()[1:]:
-            cells = line.split(",")
-            means[cells[0]] = float(cells[2])
-    return result, means
+    """evaluate.py's process and its per-joint means in mm."""
+    return cli_testing.evaluate_means(EVALUATE, out, SEQ, *limits, timeout=TIMEOUT_S)
 
 
 class LiveCameraTest(cli_testing.CaseFiles, unittest.TestCase):

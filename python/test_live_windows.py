@@ -83,6 +83,27 @@ def rounded_init(path):
     return path
 
 
+def start_fake(out, *track_options):
+    """mimic-track on the held fake camera, on the virtual display."""
+    args = [FAKE, "--frames", SEQ, "--first", FRAMES, "--hold-first", HOLD,
+            "--stop-after", HOLD + FRAMES, "--fps", 30, "--formats", "YUYV", "--",
+            "/dev/video0", "-o", out, "--camera", os.path.join(SEQ, "camera.yaml"),
+            "--model", os.path.join(SEQ, "model.yaml"), "--camera-timeout", 0.5, "--quiet",
+            *track_options]
+    return subprocess.Popen([str(a) for a in args], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True,
+                            env={**os.environ, "DISPLAY": DISPLAY})
+
+
+def held_means(out, truth):
+    """Per-joint mean errors (mm) of OUT against the held camera's ground truth."""
+    result, means = cli_testing.evaluate_means(
+        EVALUATE, out, truth, "--max-lost", 0, "--max-dropped", HOLD + FRAMES, timeout=TIMEOUT_S)
+    if result.returncode != 0:
+        raise AssertionError(f"evaluate.py failed{output(result)}")
+    return means
+
+
 class LiveWindowsTest(cli_testing.CaseFiles, unittest.TestCase):
     @classmethod
     def setUpClass(cls):
@@ -91,41 +112,21 @@ class LiveWindowsTest(cli_testing.CaseFiles, unittest.TestCase):
         # the clicks give. A click's whole pixel moves a joint by up to half a
         # pixel, and depth (z = f L / d) by millimetres: clicks are compared
         # with that, not with the exact init.yaml.
+        file_out = os.path.join(WORK, "file_run")
         init = rounded_init(os.path.join(WORK, "rounded_init.yaml"))
-        process, cls.file_out = cls.start(cls, "--init", init, out=os.path.join(WORK, "file_run"),
-                                          init=False)
-        stdout, stderr = process.communicate(timeout=TIMEOUT_S)
+        process = start_fake(file_out, "--init", init)
+        _, stderr = process.communicate(timeout=TIMEOUT_S)
         if process.returncode != 3:
             raise AssertionError(f"the file-initialised run failed: {stderr}")
-        cls.file_means = cls.evaluate(cls, cls.file_out)
+        cls.file_means = held_means(file_out, cls.truth)
 
-    def start(self, *track_options, init=True, out=None):
-        out = out or os.path.join(self.case_dir(), "out")
-        args = [FAKE, "--frames", SEQ, "--first", FRAMES, "--hold-first", HOLD,
-                "--stop-after", HOLD + FRAMES, "--fps", 30, "--formats", "YUYV", "--",
-                "/dev/video0", "-o", out, "--camera", os.path.join(SEQ, "camera.yaml"),
-                "--model", os.path.join(SEQ, "model.yaml"), "--camera-timeout", 0.5, "--quiet",
-                *track_options]
+    def start(self, *track_options, init=True):
+        out = os.path.join(self.case_dir(), "out")
         if init:
-            args += ["--init", os.path.join(SEQ, "init.yaml")]
-        process = subprocess.Popen([str(a) for a in args], stdout=subprocess.PIPE,
-                                   stderr=subprocess.PIPE, text=True,
-                                   env={**os.environ, "DISPLAY": DISPLAY})
-        if isinstance(self, unittest.TestCase):
-            self.addCleanup(lambda: process.poll() is None and (process.kill(), process.wait()))
+            track_options += ("--init", os.path.join(SEQ, "init.yaml"))
+        process = start_fake(out, *track_options)
+        self.addCleanup(lambda: process.poll() is None and (process.kill(), process.wait()))
         return process, out
-
-    def evaluate(self, out):
-        """Per-joint mean errors (mm) against the held camera's ground truth."""
-        table = os.path.join(out, "errors.csv")
-        result = subprocess.run([sys.executable, EVALUATE, out, "--truth", self.truth,
-                                 "--max-lost", "0", "--max-dropped", str(HOLD + FRAMES),
-                                 "--csv", table], capture_output=True, text=True,
-                                timeout=TIMEOUT_S)
-        if result.returncode != 0:
-            raise AssertionError(f"evaluate.py failed{output(result)}")
-        return {line.split(",")[0]: float(line.split(",")[2])
-                for line in read_text(table).splitlines()[1:]}
 
     def window(self, process):
         """The id of mimic-track's window once it shows the frame (clicks before
@@ -191,7 +192,7 @@ class LiveWindowsTest(cli_testing.CaseFiles, unittest.TestCase):
                             f"{joint} at {uv}, clicked at {round(u)}, {round(v)}")
         stats = mimic_csv.read_stats(os.path.join(out, "stats.csv"))
         self.assertEqual(int(stats.frames[-1]), HOLD + FRAMES - 1, details)
-        means = self.evaluate(out)
+        means = held_means(out, self.truth)
         for joint, mean in self.file_means.items():
             self.assertLess(abs(means[joint] - mean), 0.3,
                             f"{joint}: {means[joint]:.3f} mm clicked, {mean:.3f} from the file")

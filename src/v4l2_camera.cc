@@ -304,26 +304,25 @@ std::string V4l2Camera::Description() const {
          std::to_string(height_) + " " + pixel_format() + ", " + FormatNumber(fps_) + " fps)";
 }
 
-FrameStatus V4l2Camera::End(V4l2Fault fault, const std::string& message, std::string* error) {
-  if (fault_ == V4l2Fault::kNone) {
+FrameStatus V4l2Camera::End(V4l2Fault fault, std::string* error) {
+  if (fault_ == V4l2Fault::kNone) {  // the first fault is the one that stays
     fault_ = fault;
-    fault_message_ = message;
+    fault_message_ = fault == V4l2Fault::kTimeout
+                         ? path_ + ": no frame for " + std::to_string(options_.timeout_ms) +
+                               " ms (camera stopped delivering)"
+                         : path_ + ": disconnected";
   }
   if (error != nullptr) *error = fault_message_;
   return FrameStatus::kEnd;
 }
 
 FrameStatus V4l2Camera::Next(Frame* frame, std::string* error) {
-  if (fault_ != V4l2Fault::kNone) return End(fault_, fault_message_, error);
+  if (fault_ != V4l2Fault::kNone) return End(fault_, error);
   auto interrupted = [error] {
     if (error != nullptr) *error = "interrupted";
     return FrameStatus::kEnd;
   };
   if (cancelled_) return interrupted();
-  const std::string timeout_message = path_ + ": no frame for " +
-                                      std::to_string(options_.timeout_ms) +
-                                      " ms (camera stopped delivering)";
-  const std::string gone_message = path_ + ": disconnected";
   auto dequeue = [this](v4l2_buffer* buf) {
     *buf = {};
     buf->type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
@@ -345,12 +344,12 @@ FrameStatus V4l2Camera::Next(Frame* frame, std::string* error) {
     if (r < 0 && errno == EINTR) continue;
     if (cancelled_) return interrupted();
     if (r < 0 || (p[0].revents & (POLLERR | POLLHUP | POLLNVAL)) != 0) {
-      return End(V4l2Fault::kDisconnected, gone_message, error);
+      return End(V4l2Fault::kDisconnected, error);
     }
-    if (r == 0) return End(V4l2Fault::kTimeout, timeout_message, error);
+    if (r == 0) return End(V4l2Fault::kTimeout, error);
     if (dequeue(&buf)) break;
-    if (errno != EAGAIN) return End(V4l2Fault::kDisconnected, gone_message, error);
-    if (left <= 0) return End(V4l2Fault::kTimeout, timeout_message, error);
+    if (errno != EAGAIN) return End(V4l2Fault::kDisconnected, error);
+    if (left <= 0) return End(V4l2Fault::kTimeout, error);
   }
 
   // Newest wins: hand back any buffers filled meanwhile, keeping only the last.

@@ -84,7 +84,7 @@ Rigid3d ToRigid(const urdf::Pose& pose, const std::string& where) {
 }
 
 // `package://PKG/rest` is `<urdf folder>/rest`: the layout of
-// ../shared/robots/r2, which ships its package's folder as the URDF's folder.
+// data/robots/r2, which ships its package's folder as the URDF's folder.
 std::string ResolveMesh(const std::string& name, const std::filesystem::path& urdf_dir) {
   const std::string package = "package://", file = "file://";
   if (name.rfind(package, 0) == 0) {

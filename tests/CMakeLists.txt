@@ -24,10 +24,6 @@ mimic_add_test(test_mesh)
 mimic_add_test(test_model)
 mimic_add_test(test_render opencv_imgproc)
 mimic_add_test(test_robot Ceres::ceres)
-# Robonaut 2's description, beside the project, never copied into it; the
-# R2 tests fail (not skip) when it is absent.
-target_compile_definitions(test_robot PRIVATE
-  MIMIC_R2_DIR="${PROJECT_SOURCE_DIR}/../shared/robots/r2")
 mimic_add_test(test_synthetic opencv_imgcodecs)
 mimic_add_test(test_frame_source opencv_imgproc opencv_imgcodecs opencv_videoio)
 mimic_add_test(test_ml_estimator Ceres::ceres opencv_imgproc opencv_imgcodecs)

@@ -16,17 +16,10 @@
 namespace mimic {
 namespace {
 
-const std::string kR2Dir = MIMIC_R2_DIR;
+const std::string kR2Dir = std::string(MIMIC_DATA_DIR) + "/robots/r2";
 const std::string kR2 = kR2Dir + "/r2.urdf.xml";
 const std::string kMiniArm = std::string(MIMIC_DATA_DIR) + "/robots/mini_arm.urdf";
 constexpr double kDeg = M_PI / 180;
-
-// The R2 tests fail, not skip, without the description: CI has it.
-#define REQUIRE_R2()                                                                   \
-  if (!std::filesystem::exists(kR2)) {                                                 \
-    FAIL() << "Robonaut 2 description not found at " << kR2                            \
-           << ": these tests need ../shared/robots/r2 beside the project (NOTICE.md)"; \
-  }
 
 const Robot& R2() {  // kinematics only: fast
   static const Robot robot = LoadRobot(kR2, false);
@@ -121,7 +114,6 @@ double FromLine(const Eigen::Vector3d& p, const Eigen::Vector3d& o, const Eigen:
 // Loading
 
 TEST(LoadRobot, Robonaut2JointsAndLimits) {
-  REQUIRE_R2();
   const Robot& r2 = R2();
   EXPECT_EQ(r2.name, "r2a");
   EXPECT_EQ(r2.root_link, "world");
@@ -156,7 +148,6 @@ TEST(LoadRobot, Robonaut2JointsAndLimits) {
 }
 
 TEST(LoadRobot, Robonaut2ForwardKinematicsByHand) {
-  REQUIRE_R2();
   // Origins copied from r2.urdf.xml: world/dummy, base/b0, base/b1, robot/j0,
   // waist/j0, chest/j0, chest/j1, right/j0, right/j1.
   const Rigid3d chest = Origin(0, 0, 0, 0, 0, 0) * Origin(0, 0, 0, 0, 0, 1.57) *
@@ -188,7 +179,6 @@ TEST(LoadRobot, Robonaut2ForwardKinematicsByHand) {
 }
 
 TEST(LoadRobot, Robonaut2ArmMeshesResolveAndLoad) {
-  REQUIRE_R2();
   const Robot r2 = LoadRobot(kR2);
   const std::map<std::string, std::string> expected = {
       {"right_shoulder_roll", "Right_Shoulder_Upper.dae"},
@@ -335,7 +325,6 @@ void ExpectOnlyDescendantsMove(const Robot& robot, const std::vector<std::string
 
 TEST(RobotForwardKinematics, RotatingAJointMovesOnlyItsDescendants) {
   ExpectOnlyDescendantsMove(Mini(), MiniArm().joints);
-  REQUIRE_R2();
   ExpectOnlyDescendantsMove(
       R2(), {"waist/j0", "right/j1", "right/j3", "neck/j1", "right_index/j1", "left/j5"});
 }
@@ -363,7 +352,6 @@ void ExpectRotationAboutAxis(const Robot& robot, const std::vector<std::string>&
 
 TEST(RobotForwardKinematics, RevoluteJointRotatesAboutItsAxis) {
   ExpectRotationAboutAxis(Mini(), MiniArm().joints);
-  REQUIRE_R2();
   ExpectRotationAboutAxis(R2(), Robonaut2RightArm().joints);
   ExpectRotationAboutAxis(R2(), {"waist/j0", "neck/j2", "right_thumb/j3"});
 }
@@ -372,7 +360,6 @@ TEST(RobotForwardKinematics, RevoluteJointRotatesAboutItsAxis) {
 // The arms' links
 
 TEST(RobotArm, Robonaut2LinksAreTheJointCentres) {
-  REQUIRE_R2();
   const Robot& r2 = R2();
   const RobotArm arm = Robonaut2RightArm();
   std::mt19937 rng(3);
@@ -499,7 +486,6 @@ TEST(RetargetArm, ReachableDirectionsRoundTripMiniArm) {
 }
 
 TEST(RetargetArm, ReachableDirectionsRoundTripRobonaut2) {
-  REQUIRE_R2();
   ExpectReachableRoundTrip(R2(), Robonaut2RightArm());
 }
 
@@ -639,7 +625,6 @@ TEST(RetargetArm, OutOfReachGivesTheNearestReachable) {
       {kPersonsLeft + kBackwards, kPersonsLeft},
       {kUp, kBackwards}};
   ExpectNearestReachable(Mini(), MiniArm(), {0, 1, 2, 3}, targets, 19);
-  REQUIRE_R2();
   ExpectNearestReachable(R2(), Robonaut2RightArm(), {0, 1, 2, 3}, targets, 19);
   // Folding the elbow beyond its limit stops at it: R2's elbow bends the
   // bones by at most 147.7 degrees, so 32.3 degrees are missing.
@@ -677,7 +662,6 @@ TEST(RetargetArm, SeedArmSequence) {
                 c.robot->name.c_str(), c.view, r.within, r.frames, r.exact, r.max_error / kDeg);
     EXPECT_GE(r.within, c.at_least) << c.robot->name;
   }
-  REQUIRE_R2();
   // The frames out of reach get the nearest the arm reaches, as far as a
   // coarse brute-force search over the shoulder and elbow can tell.
   const RobotArm arm = Robonaut2RightArm();
@@ -718,7 +702,6 @@ TEST(RetargetArm, InvalidInputKeepsThePreviousPostureClamped) {
 }
 
 TEST(RetargetArm, HangingArmHangsAndContinuityHoldsTheWrist) {
-  REQUIRE_R2();
   const Robot& r2 = R2();
   const RobotArm arm = Robonaut2RightArm();
   const Posture previous = {{"right/j4", 0.3}, {"right/j5", -0.2}, {"right/j6", 0.1}};

@@ -50,7 +50,7 @@ struct Robot {
 };
 
 // Reads a URDF. `package://PKG/path` mesh names resolve to `<urdf folder>/path`
-// (the layout of ../shared/robots/r2), relative names to the URDF's folder.
+// (the layout of data/robots/r2), relative names to the URDF's folder.
 // Meshes are loaded with LoadMesh unless `load_meshes` is false. Throws
 // mimic::Error naming the file (and joint or link) when it is missing or malformed.
 Robot LoadRobot(const std::string& urdf_path, bool load_meshes = true);

@@ -50,6 +50,7 @@ add_library(mimic
   src/camera.cc
   src/click_init.cc
   src/command_stream.cc
+  src/data_files.cc
   src/display.cc
   src/frame_source.cc
   src/geometry.cc
@@ -70,6 +71,16 @@ add_library(mimic
   src/yaml_io.cc
 )
 add_library(mimic::mimic ALIAS mimic)
+# Where the bundled data is found at run time (data_files.h): installed as
+# share/mimic, beside bin/ wherever the prefix is, or the source tree's data/.
+include(GNUInstallDirs)
+file(RELATIVE_PATH MIMIC_DATA_RELATIVE_TO_BIN
+  ${CMAKE_INSTALL_FULL_BINDIR} ${CMAKE_INSTALL_FULL_DATADIR}/mimic)
+set_property(SOURCE src/data_files.cc APPEND PROPERTY COMPILE_DEFINITIONS
+  MIMIC_VERSION="${PROJECT_VERSION}"
+  MIMIC_DATA_RELATIVE_TO_BIN="${MIMIC_DATA_RELATIVE_TO_BIN}"
+  MIMIC_INSTALL_DATA_DIR="${CMAKE_INSTALL_FULL_DATADIR}/mimic"
+  MIMIC_SOURCE_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
 target_include_directories(mimic PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<BUILD_INTERFACE:${CMAKE_CURRENT_BINARY_DIR}/generated>

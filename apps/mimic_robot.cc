@@ -14,6 +14,7 @@
 #include <string>
 
 #include "mimic/command_stream.h"
+#include "mimic/data_files.h"
 #include "mimic/display.h"
 #include "mimic/error.h"
 #include "mimic/robot.h"
@@ -24,9 +25,10 @@
 namespace {
 
 constexpr char kUsage[] =
-    "usage: mimic-robot --robot URDF (--listen udp://HOST:PORT | --csv robot_joints.csv)\n"
+    "usage: mimic-robot [--robot URDF] (--listen udp://HOST:PORT | --csv robot_joints.csv)\n"
     "                   [-o VIDEO_OR_FOLDER/] [--show] [--size WxH] [--timeout S] [--max-frames N]\n"
-    "  --robot URDF      the robot (e.g. ../shared/robots/r2/r2.urdf.xml)\n"
+    "  --robot URDF      the robot: a URDF file, or a bundled one by name, r2 (Robonaut 2,\n"
+    "                    the default) or mini_arm\n"
     "  --listen URL      receive mimic-track --send commands (HOST defaults to 127.0.0.1)\n"
     "  --csv FILE        replay a robot_joints.csv instead\n"
     "  -o PATH           write the views: a video (.avi, .mp4) or a folder (ending in /)\n"
@@ -34,6 +36,7 @@ constexpr char kUsage[] =
     "  --size WxH        size of each of the two views (default 480x480)\n"
     "  --timeout S       stop listening after S seconds without a command (default 5)\n"
     "  --max-frames N    stop after N postures\n"
+    "  --version         the version and where the bundled data is\n"
     "Exit status: 0 done, 1 bad input or output, 2 bad command line, 130 interrupted.\n";
 
 std::atomic<bool> g_stop{false};
@@ -78,7 +81,7 @@ std::vector<std::pair<int, mimic::Posture>> ReadPostures(const std::string& path
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::string urdf, listen, csv, output;
+  std::string urdf = "r2", listen, csv, output;
   bool show = false;
   int width = 480, height = 480, max_frames = -1;
   double timeout = 5;
@@ -92,6 +95,9 @@ int main(int argc, char** argv) {
     std::string value;
     if (arg == "-h" || arg == "--help") {
       std::printf("%s", kUsage);
+      return 0;
+    } else if (arg == "--version") {
+      std::printf("%s\n", mimic::VersionLine().c_str());
       return 0;
     } else if (arg == "--robot") {
       if (!text(&urdf)) return UsageError("--robot needs a URDF file");
@@ -118,7 +124,7 @@ int main(int argc, char** argv) {
       return UsageError("unknown argument " + arg);
     }
   }
-  if (urdf.empty()) return UsageError("--robot is needed");
+  urdf = mimic::ResolveDataFile(mimic::DataKind::kRobot, urdf);
   if (listen.empty() == csv.empty()) return UsageError("give either --listen or --csv");
   if (output.empty() && !show) return UsageError("nothing to do: give -o PATH and/or --show");
   if (show && !mimic::MissingDisplay().empty()) {

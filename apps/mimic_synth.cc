@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "mimic/data_files.h"
 #include "mimic/error.h"
 #include "mimic/synthetic.h"
 
@@ -23,12 +24,14 @@ extern "C" void OnSignal(int) { g_interrupted = true; }
 constexpr char kUsage[] =
     "usage: mimic-synth SCENARIO -o DIR [--frames N] [--noise SIGMA] [--seed N] [--quiet]\n"
     "       mimic-synth SCENARIO --stats-only\n"
-    "  Renders SCENARIO (a scenario YAML file) into the sequence folder DIR.\n"
+    "  Renders SCENARIO (a scenario YAML file, or a bundled one by name: seed_arm,\n"
+    "  wave_noisy, reach_hand) into the sequence folder DIR.\n"
     "  --frames N     override the scenario's frame count\n"
     "  --noise SIGMA  override the image noise (grey levels, per channel)\n"
     "  --seed N       override the noise seed\n"
     "  --quiet        print only errors\n"
-    "  --stats-only   only print the displacement maxima of the trajectory (renders nothing)\n";
+    "  --stats-only   only print the displacement maxima of the trajectory (renders nothing)\n"
+    "  --version      the version and where the bundled data is\n";
 
 int UsageError(const std::string& message) {
   std::fprintf(stderr, "mimic-synth: %s\n%s", message.c_str(), kUsage);
@@ -57,6 +60,9 @@ int main(int argc, char** argv) {
     if (arg == "-h" || arg == "--help") {
       std::printf("%s", kUsage);
       return 0;
+    } else if (arg == "--version") {
+      std::printf("%s\n", mimic::VersionLine().c_str());
+      return 0;
     } else if (arg == "-o" || arg == "--output") {
       if (i + 1 >= argc) return UsageError("-o needs a folder");
       output_dir = argv[++i];
@@ -84,6 +90,7 @@ int main(int argc, char** argv) {
   }
   if (scenario_path.empty()) return UsageError("no scenario given");
   if (output_dir.empty() && !stats_only) return UsageError("no output folder given (-o DIR)");
+  scenario_path = mimic::ResolveDataFile(mimic::DataKind::kScenario, scenario_path);
 
   try {
     mimic::Scenario scenario = mimic::LoadScenario(scenario_path);

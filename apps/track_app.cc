@@ -23,6 +23,7 @@
 
 #include "mimic/click_init.h"
 #include "mimic/command_stream.h"
+#include "mimic/data_files.h"
 #include "mimic/display.h"
 #include "mimic/error.h"
 #include "mimic/frame_source.h"
@@ -44,8 +45,10 @@ constexpr char kUsage[] =
     "          folder, a pattern like frames/%06d.png, a video file, or a V4L2 camera\n"
     "          (a character device such as /dev/video0)\n"
     "  -o DIR            output folder: joints.csv, motion.csv, poses.csv, stats.csv\n"
-    "  --camera FILE     camera calibration (OpenCV YAML); default SOURCE/camera.yaml\n"
-    "  --model FILE      articulated model; default SOURCE/model.yaml\n"
+    "  --camera FILE     camera calibration (OpenCV YAML, e.g. from mimic-calibrate); default\n"
+    "                    SOURCE/camera.yaml; a bundled one by name: seed_640x480\n"
+    "  --model FILE      articulated model; default SOURCE/model.yaml; a bundled one by name:\n"
+    "                    right_arm, right_arm_hand\n"
     "  --init FILE       first-frame joint pixels and link dimensions; default SOURCE/init.yaml\n"
     "  --init-click      click the joints on the first frame instead (needs a display); link\n"
     "                    dimensions then come from --init FILE if given, else the model\n"
@@ -65,11 +68,12 @@ constexpr char kUsage[] =
     "  --min-gradient G  smallest intensity gradient of a point, grey levels/px (default 5)\n"
     "  --noise-sigma S   camera noise for the error model, grey levels (default 1)\n"
     "  --shape-sigma S   model shape error for the error model, metres (default 0.0005)\n"
-    "  --robot URDF      retarget the arm onto a robot's arm (Robonaut 2's right arm, or the\n"
-    "                    bundled data/robots/mini_arm.urdf) and write robot_joints.csv\n"
+    "  --robot URDF      retarget the arm onto a robot's arm and write robot_joints.csv:\n"
+    "                    Robonaut 2's right arm (bundled: r2) or the bundled mini_arm\n"
     "  --send URL        send each frame's robot command as a JSON line to udp://HOST:PORT\n"
     "                    (HOST defaults to 127.0.0.1); lost frames hold the last good command\n"
     "  --quiet           no progress line\n"
+    "  --version         the version and where the bundled data is\n"
     "Exit status: 0 done, 1 bad input or output, 2 bad command line, 3 the camera stopped\n"
     "delivering frames, 4 the camera was disconnected, 130 interrupted (Ctrl-C, SIGTERM).\n";
 
@@ -137,6 +141,9 @@ int Parse(int argc, char** argv, const TrackHooks& hooks, Arguments* a) {
     std::string s;
     if (arg == "-h" || arg == "--help") {
       std::printf("%s", kUsage);
+      std::exit(0);
+    } else if (arg == "--version") {
+      std::printf("%s\n", VersionLine().c_str());
       std::exit(0);
     } else if (arg == "-o" || arg == "--output") {
       if (!text(&a->output)) return UsageError("-o needs a folder");
@@ -236,6 +243,9 @@ int Parse(int argc, char** argv, const TrackHooks& hooks, Arguments* a) {
     return 2;
   }
   if (!a->init_click && !fill(&a->init, "init.yaml", "--init")) return 2;  // or --init-click
+  a->camera = ResolveDataFile(DataKind::kCamera, a->camera);
+  a->model = ResolveDataFile(DataKind::kModel, a->model);
+  a->robot = ResolveDataFile(DataKind::kRobot, a->robot);
   return 0;
 }
 

@@ -16,6 +16,8 @@ find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs videoio calib3d highgui)
 find_package(Ceres REQUIRED)
 find_package(assimp REQUIRED)
+# mimic-calibrate's command line (Debian's libcli11-dev, header-only).
+find_package(CLI11 CONFIG REQUIRED)
 find_package(Threads REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(URDFDOM REQUIRED IMPORTED_TARGET urdfdom)
@@ -47,6 +49,7 @@ if(MIMIC_ENABLE_SANITIZERS)
 endif()
 
 add_library(mimic
+  src/calibration.cc
   src/camera.cc
   src/click_init.cc
   src/command_stream.cc
@@ -89,6 +92,7 @@ target_link_libraries(mimic
   PUBLIC Eigen3::Eigen opencv_core
   PRIVATE Ceres::ceres
   PRIVATE PkgConfig::URDFDOM PkgConfig::LIBV4L2
+  PRIVATE opencv_calib3d  # calibration.cc
   PRIVATE opencv_imgproc opencv_imgcodecs opencv_videoio assimp::assimp Threads::Threads mimic_warnings)
 
 add_subdirectory(apps)

@@ -126,3 +126,12 @@ add_test(NAME live.windows
           --tmp ${CMAKE_CURRENT_BINARY_DIR}/tmp/live_windows)
 set_tests_properties(live.windows PROPERTIES
   FIXTURES_REQUIRED seed_arm_sequence TIMEOUT 300 LABELS "python;live")
+
+# mimic-calibrate on OpenCV's 13 chessboard photographs (opencv-doc), its command line and its
+# refusals, and live through a fake camera playing the photographs.
+add_test(NAME calibrate.cli
+  COMMAND ${MIMIC_PYTHON} ${MIMIC_PY_DIR}/test_calibrate_cli.py
+          --calibrate $<TARGET_FILE:mimic-calibrate> --fake $<TARGET_FILE:fake_camera_calibrate>
+          --images /usr/share/doc/opencv-doc/examples/data --data ${MIMIC_DATA_DIR}
+          --tmp ${CMAKE_CURRENT_BINARY_DIR}/tmp/calibrate_cli)
+set_tests_properties(calibrate.cli PROPERTIES TIMEOUT 300 LABELS "python;calibrate")

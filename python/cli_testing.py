@@ -9,6 +9,7 @@ import struct
 import subprocess
 import sys
 import tempfile
+import time
 import unittest
 
 import mimic_csv
@@ -116,3 +117,21 @@ def png_size(path):
     if head[:8] != b"\x89PNG\r\n\x1a\n" or head[12:16] != b"IHDR":
         raise AssertionError(f"{path}: not a PNG file")
     return struct.unpack(">II", head[16:24])
+
+
+def start_xvfb():
+    """Starts Xvfb on a free display; returns (process, ":N")."""
+    for number in range(90, 200):
+        if os.path.exists(f"/tmp/.X{number}-lock") or os.path.exists(f"/tmp/.X11-unix/X{number}"):
+            continue
+        process = subprocess.Popen(["Xvfb", f":{number}", "-screen", "0", "1280x1024x24", "-noreset",
+                                    "-nolisten", "tcp"], stdout=subprocess.DEVNULL,
+                                   stderr=subprocess.PIPE, text=True)
+        start = time.monotonic()
+        while time.monotonic() - start < 10 and process.poll() is None:
+            if os.path.exists(f"/tmp/.X11-unix/X{number}"):
+                return process, f":{number}"
+            time.sleep(0.05)
+        process.kill()
+        process.wait()
+    raise RuntimeError("could not start Xvfb on any display :90-:199")

@@ -251,24 +251,6 @@ class LiveWindowsTest(cli_testing.CaseFiles, unittest.TestCase):
         self.assertTrue(read_text(os.path.join(out, "joints.csv")).endswith("\n"))
 
 
-def start_xvfb():
-    """Starts Xvfb on a free display; returns (process, ":N")."""
-    for number in range(90, 200):
-        if os.path.exists(f"/tmp/.X{number}-lock") or os.path.exists(f"/tmp/.X11-unix/X{number}"):
-            continue
-        process = subprocess.Popen(["Xvfb", f":{number}", "-screen", "0", "1280x1024x24", "-noreset",
-                                    "-nolisten", "tcp"], stdout=subprocess.DEVNULL,
-                                   stderr=subprocess.PIPE, text=True)
-        start = time.monotonic()
-        while time.monotonic() - start < 10 and process.poll() is None:
-            if os.path.exists(f"/tmp/.X11-unix/X{number}"):
-                return process, f":{number}"
-            time.sleep(0.05)
-        process.kill()
-        process.wait()
-    raise RuntimeError("could not start Xvfb on any display :90-:199")
-
-
 def main():
     global FAKE, SEQ, EVALUATE, WORK, DISPLAY
     parser = argparse.ArgumentParser(description="mimic-track's windows on a virtual display.",
@@ -284,7 +266,7 @@ def main():
         if shutil.which(tool) is None:
             parser.error(f"{tool} is not installed (debian-packages.txt lists it)")
     WORK = cli_testing.make_work_dir(args.tmp)
-    xvfb, DISPLAY = start_xvfb()
+    xvfb, DISPLAY = cli_testing.start_xvfb()
     try:
         return cli_testing.run_unittests(WORK, rest)
     finally:

@@ -154,11 +154,25 @@ Camera Camera::Scaled(double factor) const {
 Camera LoadCamera(const std::string& path) {
   const cv::FileStorage storage = yaml::OpenForRead(path);
   const yaml::Node root = yaml::Root(storage, path);
+  // opencv_interactive-calibration's name stands in for a missing standard one.
+  auto either = [&root](const char* standard, const char* interactive) {
+    const yaml::Node node = root[standard];
+    if (node.Exists()) return node;
+    const yaml::Node other = root[interactive];
+    return other.Exists() ? other : node;
+  };
   Camera camera;
-  camera.width = PositiveInt(root["image_width"]);
-  camera.height = PositiveInt(root["image_height"]);
+  const yaml::Node resolution = root["cameraResolution"];
+  if (!root["image_width"].Exists() && !root["image_height"].Exists() && resolution.Exists()) {
+    if (resolution.Size() != 2) resolution.Fail("expected [width, height]");
+    camera.width = PositiveInt(resolution[0]);
+    camera.height = PositiveInt(resolution[1]);
+  } else {
+    camera.width = PositiveInt(root["image_width"]);
+    camera.height = PositiveInt(root["image_height"]);
+  }
 
-  const yaml::Node k_node = root["camera_matrix"];
+  const yaml::Node k_node = either("camera_matrix", "cameraMatrix");
   const cv::Mat k = k_node.Matrix();
   CheckCameraMatrix(k_node, k);
   camera.fx = k.at<double>(0, 0);
@@ -166,17 +180,27 @@ Camera LoadCamera(const std::string& path) {
   camera.cx = k.at<double>(0, 2);
   camera.cy = k.at<double>(1, 2);
 
-  ReadDistortion(root["distortion_coefficients"], &camera);
+  ReadDistortion(either("distortion_coefficients", "dist_coeffs"), &camera);
   return camera;
 }
 
-void SaveCamera(const Camera& camera, const std::string& path) {
+void SaveCamera(const Camera& camera, const std::string& path, const CalibrationRecord* record) {
   assert(camera.distortion_count == 0 || camera.distortion_count == 4 ||
          camera.distortion_count == 5 || camera.distortion_count == 8);
   yaml::Writer writer(path);
   cv::FileStorage& fs = writer.fs();
+  // The record's fields in the places OpenCV's calibration sample puts them.
+  if (record != nullptr) {
+    if (!record->calibration_time.empty()) fs << "calibration_time" << record->calibration_time;
+    fs << "nframes" << static_cast<int>(record->per_view_reprojection_errors.size());
+  }
   fs << "image_width" << camera.width;
   fs << "image_height" << camera.height;
+  if (record != nullptr) {
+    fs << "board_width" << record->board_width;
+    fs << "board_height" << record->board_height;
+    fs << "square_size" << record->square_size;
+  }
   const cv::Mat k =
       (cv::Mat_<double>(3, 3) << camera.fx, 0, camera.cx, 0, camera.fy, camera.cy, 0, 0, 1);
   fs << "camera_matrix" << k;
@@ -186,6 +210,17 @@ void SaveCamera(const Camera& camera, const std::string& path) {
     cv::Mat d(camera.distortion_count, 1, CV_64F);
     for (int i = 0; i < camera.distortion_count; ++i) d.at<double>(i) = camera.distortion[i];
     fs << "distortion_coefficients" << d;
+  }
+  if (record != nullptr) {
+    fs << "avg_reprojection_error" << record->avg_reprojection_error;
+    if (!record->per_view_reprojection_errors.empty()) {
+      fs << "per_view_reprojection_errors" << cv::Mat(record->per_view_reprojection_errors, true);
+    }
+    if (!record->views.empty()) {
+      fs << "views" << "[";
+      for (const std::string& view : record->views) fs << view;
+      fs << "]";
+    }
   }
   writer.Close();
 }

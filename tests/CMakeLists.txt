@@ -5,6 +5,7 @@ include(GoogleTest)
 set(MIMIC_TEST_DEFINITIONS
   MIMIC_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
   MIMIC_ASSIMP_MODELS_DIR="/usr/share/assimp/models"
+  MIMIC_OPENCV_SAMPLES_DIR="/usr/share/doc/opencv-doc/examples/data"
   MIMIC_TEST_TMP_DIR="${CMAKE_CURRENT_BINARY_DIR}/tmp")
 
 function(mimic_add_test name)
@@ -18,6 +19,7 @@ endfunction()
 
 mimic_add_test(test_geometry Ceres::ceres)
 mimic_add_test(test_camera opencv_calib3d)
+mimic_add_test(test_calibration opencv_calib3d opencv_imgproc opencv_imgcodecs)
 mimic_add_test(test_click_init opencv_imgproc)
 mimic_add_test(test_command_stream)
 mimic_add_test(test_mesh)
@@ -48,3 +50,6 @@ set_tests_properties(bench.capture PROPERTIES FAIL_REGULAR_EXPRESSION "ERROR OCC
 # mimic-track on a fake camera, for python/test_live_cli.py.
 add_executable(fake_camera_track fake_camera_track.cc fake_v4l2_device.cc)
 target_link_libraries(fake_camera_track PRIVATE mimic_track_app mimic_warnings opencv_imgproc opencv_imgcodecs)
+# mimic-calibrate on a fake camera, for python/test_calibrate_cli.py.
+add_executable(fake_camera_calibrate fake_camera_calibrate.cc fake_v4l2_device.cc)
+target_link_libraries(fake_camera_calibrate PRIVATE mimic_calibrate_app mimic_warnings opencv_imgproc opencv_imgcodecs)

@@ -374,6 +374,105 @@ TEST(CameraTest, LoadsRowVectorAndEmptyDistortion) {
   EXPECT_EQ(camera.cy, 240.0);
 }
 
+// What opencv_interactive-calibration (OpenCV 4.6, apps/interactive-calibration,
+// calibDataController::saveCurrentCameraParameters) writes, the same way: it insists on .xml.
+void WriteInteractiveCalibrationFile(const std::string& path, const Camera& camera) {
+  cv::FileStorage writer(path, cv::FileStorage::WRITE);
+  ASSERT_TRUE(writer.isOpened()) << path;
+  writer << "calibrationDate" << "Mon Jan  1 12:00:00 2024";
+  writer << "framesCount" << 22;
+  writer << "cameraResolution" << cv::Size(camera.width, camera.height);
+  writer << "cameraMatrix" << CameraMat(camera);
+  writer << "cameraMatrix_std_dev" << cv::Mat(4, 1, CV_64F, cv::Scalar(0.5));
+  cv::Mat distortion = DistortionMat(camera).t();  // calibrateCamera's 1x5
+  writer << "dist_coeffs" << distortion;
+  writer << "dist_coeffs_std_dev" << cv::Mat(5, 1, CV_64F, cv::Scalar(0.01));
+  writer << "avg_reprojection_error" << 0.31;
+  writer.release();
+}
+
+TEST(CameraTest, LoadsOpenCvInteractiveCalibrationFiles) {
+  std::mt19937 rng(14);
+  const Camera camera = RandomDistortedCamera(rng, 5);
+  for (const char* name : {"interactive.xml", "interactive.yaml"}) {
+    const std::string path = TempPath(name);
+    WriteInteractiveCalibrationFile(path, camera);
+    ExpectSameCamera(LoadCamera(path), camera);
+  }
+  // Its resolution is [width, height]; anything else is refused by name.
+  const std::string path = TempPath("interactive_bad.yaml");
+  const std::string matrix = "cameraMatrix: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n"
+                             "   data: [ " + std::string(kGoodMatrix) + " ]\n";
+  WriteFile(path, "%YAML:1.0\n---\ncameraResolution: [ 640, 480, 3 ]\n" + matrix);
+  ExpectLoadError(path, "cameraResolution");
+  WriteFile(path, "%YAML:1.0\n---\ncameraResolution: [ 640, -480 ]\n" + matrix);
+  ExpectLoadError(path, "cameraResolution[1]");
+  WriteFile(path, "%YAML:1.0\n---\ncameraResolution: [ 640, 480 ]\n");
+  ExpectLoadError(path, "camera_matrix");
+  WriteFile(path, "%YAML:1.0\n---\ncameraResolution: [ 640, 480 ]\n" + matrix +
+                      "dist_coeffs: !!opencv-matrix\n   rows: 1\n   cols: 3\n   dt: d\n"
+                      "   data: [ 0.1, 0.2, 0.3 ]\n");
+  ExpectLoadError(path, "dist_coeffs");
+  WriteFile(path, "%YAML:1.0\n---\ncameraResolution: [ 320, 240 ]\n" + matrix);
+  const Camera no_distortion = LoadCamera(path);
+  EXPECT_EQ(no_distortion.width, 320);
+  EXPECT_EQ(no_distortion.height, 240);
+  EXPECT_EQ(no_distortion.fx, 500.0);
+  EXPECT_EQ(no_distortion.distortion_count, 0);
+}
+
+TEST(CameraTest, StandardNamesWinOverInteractiveCalibrationNames) {
+  const std::string path = TempPath("both_names.yaml");
+  WriteFile(path, CalibrationText("640", kGoodMatrix, DistortionText(4, 1, 4)) +
+                      "cameraResolution: [ 1280, 720 ]\n"
+                      "cameraMatrix: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n"
+                      "   data: [ 900., 0., 640., 0., 900., 360., 0., 0., 1. ]\n"
+                      "dist_coeffs: !!opencv-matrix\n   rows: 1\n   cols: 5\n   dt: d\n"
+                      "   data: [ 0.5, 0.5, 0.5, 0.5, 0.5 ]\n");
+  const Camera camera = LoadCamera(path);
+  EXPECT_EQ(camera.width, 640);
+  EXPECT_EQ(camera.height, 480);
+  EXPECT_EQ(camera.fx, 500.0);
+  EXPECT_EQ(camera.cx, 320.0);
+  EXPECT_EQ(camera.distortion_count, 4);
+  EXPECT_EQ(camera.distortion[0], 1e-2);
+}
+
+TEST(CameraTest, SavedCalibrationRecordIsWrittenAndIgnoredOnLoading) {
+  std::mt19937 rng(15);
+  const Camera camera = RandomDistortedCamera(rng, 5);
+  CalibrationRecord record;
+  record.calibration_time = "2024-01-01 12:00:00 +0000";
+  record.board_width = 9;
+  record.board_height = 6;
+  record.square_size = 0.025;
+  record.avg_reprojection_error = 0.25;
+  record.per_view_reprojection_errors = {0.2, 0.3};
+  record.views = {"a.png", "001.png"};
+  const std::string path = TempPath("record.yml");
+  SaveCamera(camera, path, &record);
+  ExpectSameCamera(LoadCamera(path), camera);
+  cv::FileStorage storage(path, cv::FileStorage::READ);
+  ASSERT_TRUE(storage.isOpened());
+  EXPECT_EQ(static_cast<std::string>(storage["calibration_time"]), record.calibration_time);
+  EXPECT_EQ(static_cast<int>(storage["nframes"]), 2);
+  EXPECT_EQ(static_cast<int>(storage["board_width"]), 9);
+  EXPECT_EQ(static_cast<int>(storage["board_height"]), 6);
+  EXPECT_EQ(static_cast<double>(storage["square_size"]), 0.025);
+  EXPECT_EQ(static_cast<double>(storage["avg_reprojection_error"]), 0.25);
+  cv::Mat per_view;
+  storage["per_view_reprojection_errors"] >> per_view;
+  ASSERT_EQ(per_view.total(), 2u);
+  EXPECT_EQ(per_view.at<double>(1), 0.3);
+  ASSERT_EQ(storage["views"].size(), 2u);
+  EXPECT_EQ(static_cast<std::string>(storage["views"][1]), "001.png");
+  // Without a record, the file is as before: the camera only.
+  SaveCamera(camera, path);
+  cv::FileStorage plain(path, cv::FileStorage::READ);
+  EXPECT_TRUE(plain["nframes"].empty());
+  EXPECT_TRUE(plain["views"].empty());
+}
+
 TEST(CameraTest, PrincipalPointOutsideTheImageIsAccepted) {
   const std::string path = TempPath("off_centre.yml");
   WriteFile(path, CalibrationText("640", "500., 0., 2000., 0., 500., -300., 0., 0., 1.", ""));

@@ -9,6 +9,7 @@
 #include <Eigen/Core>
 #include <array>
 #include <string>
+#include <vector>
 
 #include "mimic/geometry.h"
 
@@ -71,10 +72,28 @@ struct Camera {
   Camera Scaled(double factor) const;
 };
 
-// Reads an OpenCV calibration file. Throws mimic::Error naming the file and
-// the field when it is missing, malformed or not physically possible.
+// How a camera was calibrated, written beside it for people to read (the
+// fields OpenCV's calibration sample writes, and the views' names);
+// LoadCamera ignores them.
+struct CalibrationRecord {
+  std::string calibration_time;  // omitted when empty
+  int board_width = 0;           // inner corners along a row
+  int board_height = 0;          // ... along a column
+  double square_size = 0;        // metres
+  double avg_reprojection_error = 0;                 // RMS over every corner, px
+  std::vector<double> per_view_reprojection_errors;  // px; nframes is their count
+  std::vector<std::string> views;                    // the images or frames, in order
+};
+
+// Reads an OpenCV calibration file: the fields above, or the names
+// opencv_interactive-calibration writes (cameraResolution [w, h], cameraMatrix,
+// dist_coeffs); where a file has both, the names above win. Throws
+// mimic::Error naming the file and the field when it is missing, malformed
+// or not physically possible.
 Camera LoadCamera(const std::string& path);
-// Writes the same format, written through a temporary file and a rename.
-void SaveCamera(const Camera& camera, const std::string& path);
+// Writes the same format, written through a temporary file and a rename;
+// RECORD, when given, adds how the camera was calibrated.
+void SaveCamera(const Camera& camera, const std::string& path,
+                const CalibrationRecord* record = nullptr);
 
 }  // namespace mimic

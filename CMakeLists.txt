@@ -87,15 +87,18 @@ set_property(SOURCE src/data_files.cc APPEND PROPERTY COMPILE_DEFINITIONS
 target_include_directories(mimic PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<BUILD_INTERFACE:${CMAKE_CURRENT_BINARY_DIR}/generated>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(mimic
   PUBLIC Eigen3::Eigen opencv_core
   PRIVATE Ceres::ceres
   PRIVATE PkgConfig::URDFDOM PkgConfig::LIBV4L2
   PRIVATE opencv_calib3d  # calibration.cc
-  PRIVATE opencv_imgproc opencv_imgcodecs opencv_videoio assimp::assimp Threads::Threads mimic_warnings)
+  PRIVATE opencv_imgproc opencv_imgcodecs opencv_videoio assimp::assimp Threads::Threads
+  $<BUILD_INTERFACE:mimic_warnings>)
 
 add_subdirectory(apps)
+include(cmake/MimicInstall.cmake)
 
 if(MIMIC_BUILD_TESTS)
   enable_testing()

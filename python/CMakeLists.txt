@@ -127,6 +127,21 @@ add_test(NAME live.windows
 set_tests_properties(live.windows PROPERTIES
   FIXTURES_REQUIRED seed_arm_sequence TIMEOUT 300 LABELS "python;live")
 
+# A fresh clone stands alone: nothing refers to a folder outside the project.
+add_test(NAME standalone.no_outside_paths
+  COMMAND ${MIMIC_PYTHON} ${MIMIC_PY_DIR}/test_standalone.py --source ${PROJECT_SOURCE_DIR})
+set_tests_properties(standalone.no_outside_paths PROPERTIES TIMEOUT 60 LABELS python)
+
+# cmake --install into a temporary prefix: the installed commands track from
+# an empty folder with the installed data, another project builds against the
+# installed library (tests/install_consumer), and cpack makes the .deb files.
+add_test(NAME install.package
+  COMMAND ${MIMIC_PYTHON} ${MIMIC_PY_DIR}/test_install.py
+          --build ${CMAKE_BINARY_DIR} --cmake ${CMAKE_COMMAND} --cpack ${CMAKE_CPACK_COMMAND}
+          --consumer ${PROJECT_SOURCE_DIR}/tests/install_consumer
+          --tmp ${CMAKE_CURRENT_BINARY_DIR}/tmp/install)
+set_tests_properties(install.package PROPERTIES TIMEOUT 900 LABELS "python;install")
+
 # mimic-calibrate on OpenCV's 13 chessboard photographs (opencv-doc), its command line and its
 # refusals, and live through a fake camera playing the photographs.
 add_test(NAME calibrate.cli

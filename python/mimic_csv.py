@@ -38,9 +38,14 @@ class Schema(NamedTuple):
 
 # The column lists come from data/csv_columns.txt, the one definition the C++
 # writers are built from too: "FILE: REQUIRED | FURTHER". A file with further
-# columns accepts extra ones (the contract lets more follow).
-COLUMNS_FILE = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "data",
-                            "csv_columns.txt")
+# columns accepts extra ones (the contract lets more follow). In the source
+# tree it is ../data/csv_columns.txt; installed, the scripts are in
+# share/mimic/python and the data is share/mimic itself.
+_HERE = os.path.dirname(os.path.abspath(__file__))
+COLUMNS_FILE = next((path for path in (os.path.join(_HERE, "..", "data", "csv_columns.txt"),
+                                       os.path.join(_HERE, "..", "csv_columns.txt"))
+                     if os.path.isfile(path)),
+                    os.path.join(_HERE, "..", "data", "csv_columns.txt"))
 
 
 def read_columns_file(path: str = COLUMNS_FILE) -> Dict[str, Tuple[Tuple[str, ...], Tuple[str, ...]]]:

@@ -11,6 +11,11 @@ set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 
 option(MIMIC_BUILD_TESTS "Build the GoogleTest suite and register the Python checks" ON)
 option(MIMIC_ENABLE_SANITIZERS "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(MIMIC_ENABLE_TSAN "Build with ThreadSanitizer (the capture thread; not with the other sanitizers)" OFF)
+option(MIMIC_WERROR "Treat compiler warnings as errors (the test command and CI use it)" OFF)
+if(MIMIC_ENABLE_SANITIZERS AND MIMIC_ENABLE_TSAN)
+  message(FATAL_ERROR "MIMIC_ENABLE_TSAN cannot be combined with MIMIC_ENABLE_SANITIZERS")
+endif()
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs videoio calib3d highgui)
@@ -43,14 +48,22 @@ configure_file(cmake/csv_columns.h.in ${CMAKE_CURRENT_BINARY_DIR}/generated/mimi
 
 add_library(mimic_warnings INTERFACE)
 target_compile_options(mimic_warnings INTERFACE -Wall -Wextra -Wpedantic)
+if(MIMIC_WERROR)
+  target_compile_options(mimic_warnings INTERFACE -Werror)
+endif()
 if(MIMIC_ENABLE_SANITIZERS)
   target_compile_options(mimic_warnings INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer)
   target_link_options(mimic_warnings INTERFACE -fsanitize=address,undefined)
+endif()
+if(MIMIC_ENABLE_TSAN)
+  target_compile_options(mimic_warnings INTERFACE -fsanitize=thread -fno-omit-frame-pointer)
+  target_link_options(mimic_warnings INTERFACE -fsanitize=thread)
 endif()
 
 add_library(mimic
   src/calibration.cc
   src/camera.cc
+  src/check.cc
   src/click_init.cc
   src/command_stream.cc
   src/data_files.cc

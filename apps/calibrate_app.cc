@@ -285,13 +285,7 @@ void PrintCalibration(const CalibrationResult& result, const Chessboard& board, 
 int RunCalibrate(int argc, char** argv, const CalibrateHooks& given_hooks) {
   CalibrateHooks hooks = given_hooks;
   if (!hooks.device) hooks.device = SystemV4l2Device();
-  if (!hooks.is_camera) {
-    hooks.is_camera = [](const std::string& path) {
-      std::error_code ec;
-      if (std::filesystem::is_character_file(path, ec)) return true;
-      return path.rfind("/dev/video", 0) == 0 && !std::filesystem::exists(path, ec);
-    };
-  }
+  if (!hooks.is_camera) hooks.is_camera = IsCameraPath;
   Arguments args;
   const int parsed = Parse(argc, argv, hooks, &args);
   if (parsed != kParsed) return parsed;

@@ -12,8 +12,7 @@ namespace mimic {
 
 struct CalibrateHooks {
   std::shared_ptr<V4l2Device> device;  // default SystemV4l2Device()
-  // Whether SOURCE is a camera. Default: as mimic-track decides, a character device or a missing
-  // /dev/video* (so that its error says "no such device").
+  // Whether SOURCE is a camera. Default: IsCameraPath (v4l2_camera.h).
   std::function<bool(const std::string&)> is_camera;
 };
 

@@ -429,13 +429,7 @@ int RunTrack(int argc, char** argv, const TrackHooks& given_hooks) {
   TrackHooks hooks = given_hooks;
   if (!hooks.device) hooks.device = SystemV4l2Device();
   if (!hooks.camera_paths) hooks.camera_paths = VideoDevicePaths;
-  if (!hooks.is_camera) {
-    hooks.is_camera = [](const std::string& path) {
-      std::error_code ec;
-      if (std::filesystem::is_character_file(path, ec)) return true;
-      return path.rfind("/dev/video", 0) == 0 && !std::filesystem::exists(path, ec);
-    };
-  }
+  if (!hooks.is_camera) hooks.is_camera = IsCameraPath;
   Arguments args;
   if (const int code = Parse(argc, argv, hooks, &args)) return code;
   if (args.list_cameras) return ListCamerasCommand(hooks);

@@ -14,8 +14,7 @@ namespace mimic {
 struct TrackHooks {
   std::shared_ptr<V4l2Device> device;                      // default SystemV4l2Device()
   std::function<std::vector<std::string>()> camera_paths;  // default VideoDevicePaths()
-  // Whether SOURCE is a camera. Default: a character device, or a missing
-  // /dev/video* (so that its error says "no such device").
+  // Whether SOURCE is a camera. Default: IsCameraPath (v4l2_camera.h).
   std::function<bool(const std::string&)> is_camera;
 };
 

@@ -1,7 +1,6 @@
 #include "mimic/calibration.h"
 
 #include <algorithm>
-#include <cassert>
 #include <cfloat>
 #include <cmath>
 #include <cstdio>
@@ -11,7 +10,9 @@
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "mimic/check.h"
 #include "mimic/error.h"
+#include "text_format.h"
 
 namespace mimic {
 namespace {
@@ -66,7 +67,7 @@ bool ParseBoardSize(const std::string& text, int* columns, int* rows) {
 
 std::vector<cv::Point2f> FindChessboardCorners(const cv::Mat& grey, const Chessboard& board,
                                                bool fast) {
-  assert(grey.type() == CV_8UC1);
+  MIMIC_CHECK(grey.type() == CV_8UC1);
   int flags = cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE;
   if (fast) flags |= cv::CALIB_CB_FAST_CHECK;
   std::vector<cv::Point2f> corners;
@@ -193,8 +194,8 @@ void SaveCalibration(const CalibrationResult& result, const Chessboard& board,
 
 double BoardDisplacement(const std::vector<cv::Point2f>& a, const std::vector<cv::Point2f>& b,
                          const Chessboard& board) {
-  assert(a.size() == b.size());
-  assert(a.size() == static_cast<size_t>(board.columns) * board.rows);
+  MIMIC_CHECK(a.size() == b.size());
+  MIMIC_CHECK(a.size() == static_cast<size_t>(board.columns) * board.rows);
   const int columns = board.columns, rows = board.rows;
   // Where corner (r, c) of A is in B under each numbering.
   std::vector<std::function<int(int, int)>> orders = {
@@ -227,8 +228,23 @@ bool BoardMoved(const std::vector<cv::Point2f>& corners, const std::vector<Calib
   return true;
 }
 
+bool CaptureOptions::IsValid(std::string* why) const {
+  std::string problem;
+  if (max_views < 1) {
+    problem = "max_views must be at least 1, got " + std::to_string(max_views);
+  } else if (!(min_move_px >= 0 && std::isfinite(min_move_px))) {
+    problem = "min_move_px must be >= 0 px, got " + FormatNumber(min_move_px);
+  } else if (!(max_still_px > 0 && std::isfinite(max_still_px))) {
+    problem = "max_still_px must be > 0 px, got " + FormatNumber(max_still_px);
+  }
+  if (why) *why = problem;
+  return problem.empty();
+}
+
 CaptureResult CaptureViews(FrameSource& source, const Chessboard& board,
                            const CaptureOptions& options, const CaptureHooks& hooks) {
+  std::string why;
+  if (!options.IsValid(&why)) throw Error("capture options: " + why);
   CaptureResult result;
   auto stopped = [&hooks] { return hooks.stop != nullptr && hooks.stop->load(); };
   std::vector<cv::Point2f> previous;  // the board in the frame before, for "held still"

@@ -1,11 +1,11 @@
 #include "mimic/camera.h"
 
 #include <algorithm>
-#include <cassert>
 #include <cmath>
 #include <limits>
 #include <opencv2/core.hpp>
 
+#include "mimic/check.h"
 #include "mimic/error.h"
 #include "yaml_io.h"
 
@@ -138,7 +138,7 @@ Eigen::Vector3d Camera::Unproject(const Eigen::Vector2d& pixel, double depth) co
 }
 
 Camera Camera::Scaled(double factor) const {
-  assert(factor > 0);
+  MIMIC_CHECK(factor > 0);
   Camera scaled = *this;
   scaled.fx = fx * factor;
   scaled.fy = fy * factor;
@@ -185,7 +185,7 @@ Camera LoadCamera(const std::string& path) {
 }
 
 void SaveCamera(const Camera& camera, const std::string& path, const CalibrationRecord* record) {
-  assert(camera.distortion_count == 0 || camera.distortion_count == 4 ||
+  MIMIC_CHECK(camera.distortion_count == 0 || camera.distortion_count == 4 ||
          camera.distortion_count == 5 || camera.distortion_count == 8);
   yaml::Writer writer(path);
   cv::FileStorage& fs = writer.fs();

@@ -11,24 +11,18 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 #include <optional>
-#include <sstream>
 #include <system_error>
 #include <utility>
 #include <vector>
 
 #include "mimic/error.h"
+#include "text_format.h"
 #include "yaml_io.h"
 
 namespace mimic {
 namespace {
 
 namespace fs = std::filesystem;
-
-std::string FormatNumber(double value) {
-  std::ostringstream out;
-  out << value;
-  return out.str();
-}
 
 bool IsDigit(char c) { return std::isdigit(static_cast<unsigned char>(c)) != 0; }
 

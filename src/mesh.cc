@@ -7,13 +7,13 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <array>
-#include <cassert>
 #include <cmath>
 #include <filesystem>
 #include <map>
 #include <system_error>
 #include <utility>
 
+#include "mimic/check.h"
 #include "mimic/error.h"
 
 namespace mimic {
@@ -191,7 +191,7 @@ template <typename At>
 void AddGrid(int segments, const std::vector<double>& vs, bool first_is_pole, bool last_is_pole,
              At at, TriangleMesh* mesh) {
   const int rows = static_cast<int>(vs.size());
-  assert(rows >= 2);
+  MIMIC_CHECK(rows >= 2);
   std::vector<int> row_start(rows);
   for (int r = 0; r < rows; ++r) {
     row_start[r] = static_cast<int>(mesh->vertices.size());
@@ -211,7 +211,7 @@ void AddGrid(int segments, const std::vector<double>& vs, bool first_is_pole, bo
   for (int r = 0; r + 1 < rows; ++r) {
     const bool bottom_pole = r == 0 && first_is_pole;
     const bool top_pole = r + 1 == rows - 1 && last_is_pole;
-    assert(!(bottom_pole && top_pole));
+    MIMIC_CHECK(!(bottom_pole && top_pole));
     for (int j = 0; j < segments; ++j) {
       const int a = row_start[r] + j;
       const int b = row_start[r] + j + 1;
@@ -268,7 +268,7 @@ Eigen::AlignedBox3d TriangleMesh::Bounds() const {
 }
 
 void TriangleMesh::Scale(const Eigen::Vector3d& factors) {
-  assert((factors.array() != 0).all());
+  MIMIC_CHECK((factors.array() != 0).all());
   for (Eigen::Vector3d& v : vertices) v = v.cwiseProduct(factors);
   const Eigen::Vector3d inverse = factors.cwiseInverse();
   for (Eigen::Vector3d& n : normals) n = n.cwiseProduct(inverse).normalized();
@@ -335,7 +335,7 @@ TriangleMesh MakePrimitive(const Primitive& p) {
     case PrimitiveType::kEllipsoid:
       return MakeEllipsoid(p.length, p.radius_proximal, p.radius_distal, p.segments, p.rings);
   }
-  assert(false && "unknown primitive type");
+  MIMIC_CHECK(false && "unknown primitive type");
   return {};
 }
 
@@ -345,8 +345,8 @@ TriangleMesh MakePrimitive(const Primitive& p) {
 // edge of the side, the only part of the texture a side view can observe.
 TriangleMesh MakeTruncatedCone(double length, double radius_proximal, double radius_distal,
                                int segments, int rings) {
-  assert(length > 0 && radius_proximal > 0 && radius_distal > 0);
-  assert(segments >= 3 && rings >= 1);
+  MIMIC_CHECK(length > 0 && radius_proximal > 0 && radius_distal > 0);
+  MIMIC_CHECK(segments >= 3 && rings >= 1);
   TriangleMesh mesh;
   const double r0 = radius_proximal;
   const double r1 = radius_distal;
@@ -402,8 +402,8 @@ TriangleMesh MakeTruncatedCone(double length, double radius_proximal, double rad
 // the limb and does not bunch up near the poles.
 TriangleMesh MakeCapsule(double length, double radius_proximal, double radius_distal, int segments,
                          int rings) {
-  assert(length > 0 && radius_proximal > 0 && radius_distal > 0);
-  assert(segments >= 3 && rings >= 1);
+  MIMIC_CHECK(length > 0 && radius_proximal > 0 && radius_distal > 0);
+  MIMIC_CHECK(segments >= 3 && rings >= 1);
   const double r0 = radius_proximal;
   const double r1 = radius_distal;
   const double sin_alpha = std::clamp((r0 - r1) / length, -1.0, 1.0);
@@ -465,8 +465,8 @@ TriangleMesh MakeCapsule(double length, double radius_proximal, double radius_di
 // when radius_x != radius_y. v = z / length.
 TriangleMesh MakeEllipsoid(double length, double radius_x, double radius_y, int segments,
                            int rings) {
-  assert(length > 0 && radius_x > 0 && radius_y > 0);
-  assert(segments >= 3 && rings >= 1);
+  MIMIC_CHECK(length > 0 && radius_x > 0 && radius_y > 0);
+  MIMIC_CHECK(segments >= 3 && rings >= 1);
   const int bands = std::max(2, rings);
   const double a = radius_x;
   const double b = radius_y;

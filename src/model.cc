@@ -1,11 +1,11 @@
 #include "mimic/model.h"
 
 #include <algorithm>
-#include <cassert>
 #include <filesystem>
 #include <functional>
 #include <set>
 
+#include "mimic/check.h"
 #include "mimic/error.h"
 #include "yaml_io.h"
 
@@ -267,7 +267,7 @@ Articulation ZeroArticulation(const Model& model) {
 }
 
 ModelPose ForwardKinematics(const Model& model, const Articulation& articulation) {
-  assert(articulation.joint_rotations.size() == model.links.size());
+  MIMIC_CHECK(articulation.joint_rotations.size() == model.links.size());
   ModelPose pose;
   pose.cam_from_link.resize(model.links.size());
   for (size_t i = 0; i < model.links.size(); ++i) {

@@ -1,10 +1,13 @@
 #include "mimic/render.h"
 
 #include <algorithm>
-#include <cassert>
 #include <cmath>
 #include <limits>
 #include <opencv2/imgproc.hpp>
+
+#include "mimic/check.h"
+#include "mimic/error.h"
+#include "text_format.h"
 
 namespace mimic {
 namespace {
@@ -123,7 +126,7 @@ void RasteriseLink(const Camera& camera, const TriangleMesh& mesh, const Rigid3d
 
 void Rasterise(const Camera& camera, const Model& model, const ModelPose& pose, double near_plane,
                SampleBuffers* buffers) {
-  assert(pose.cam_from_link.size() == model.links.size());
+  MIMIC_CHECK(pose.cam_from_link.size() == model.links.size());
   for (size_t l = 0; l < model.links.size(); ++l) {
     RasteriseLink(camera, model.links[l].mesh, pose.cam_from_link[l], static_cast<int>(l),
                   near_plane, buffers);
@@ -139,7 +142,7 @@ cv::Mat ToFloatBgr(const cv::Mat& image) {
     cv::Mat planes[] = {grey, grey, grey};
     cv::merge(planes, 3, bgr);
   } else {
-    assert(image.channels() == 3);
+    MIMIC_CHECK(image.channels() == 3);
     image.convertTo(bgr, CV_32FC3);
   }
   return bgr;
@@ -166,15 +169,27 @@ cv::Vec3f SampleTexture(const cv::Mat& texture, float u, float v) {
 
 }  // namespace
 
+bool RenderOptions::IsValid(std::string* why) const {
+  std::string problem;
+  if (supersampling < 1 || supersampling > 16) {
+    problem = "supersampling must be in [1, 16], got " + std::to_string(supersampling);
+  } else if (!(near_plane > 0 && std::isfinite(near_plane))) {
+    problem = "near_plane must be a positive number of metres, got " + FormatNumber(near_plane);
+  }
+  if (why) *why = problem;
+  return problem.empty();
+}
+
 Renderer::Renderer(const Camera& camera, const RenderOptions& options)
     : camera_(camera), options_(options) {
-  assert(options.IsValid());
+  std::string why;
+  if (!options.IsValid(&why)) throw Error("render options: " + why);
 }
 
 RenderOutput Renderer::Render(const Model& model, const ModelPose& pose,
                               const std::vector<LinkAppearance>& appearance,
                               const cv::Mat& background) const {
-  assert(appearance.size() == model.links.size());
+  MIMIC_CHECK(appearance.size() == model.links.size());
   const int s = options_.supersampling;
   const int width = camera_.width;
   const int height = camera_.height;

@@ -16,6 +16,7 @@
 #include <utility>
 
 #include "mimic/error.h"
+#include "text_format.h"
 
 namespace mimic {
 namespace {
@@ -593,10 +594,26 @@ RobotArm MiniArm() {
   return arm;
 }
 
+bool RetargetOptions::IsValid(std::string* why) const {
+  std::string problem;
+  if (!robot_from_camera.allFinite() ||
+      !(robot_from_camera * robot_from_camera.transpose()).isIdentity(1e-6)) {
+    problem = "robot_from_camera must be a rotation";
+  } else if (!(continuity_weight >= 0 && std::isfinite(continuity_weight))) {
+    problem = "continuity_weight must be >= 0, got " + FormatNumber(continuity_weight);
+  } else if (max_iterations < 1) {
+    problem = "max_iterations must be at least 1, got " + std::to_string(max_iterations);
+  }
+  if (why) *why = problem;
+  return problem.empty();
+}
+
 RetargetResult RetargetArm(const Robot& robot, const RobotArm& arm,
                            const Eigen::Vector3d& upper_arm_in_cam,
                            const Eigen::Vector3d& forearm_in_cam, const Posture& previous,
                            const RetargetOptions& options) {
+  std::string why;
+  if (!options.IsValid(&why)) throw Error("retarget options: " + why);
   const int n = static_cast<int>(arm.joints.size());
   if (n == 0) throw Error("robot '" + robot.name + "': the arm has no joints");
   std::vector<double> lower(n), upper(n), start(n);

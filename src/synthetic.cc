@@ -16,9 +16,11 @@
 #include <set>
 #include <thread>
 
+#include "mimic/check.h"
 #include "mimic/csv_columns.h"
 #include "mimic/error.h"
 #include "mimic/initialize.h"
+#include "text_format.h"
 #include "yaml_io.h"
 
 namespace mimic {
@@ -35,7 +37,7 @@ Offsets KeyframeOffsets(const Model& model, const Keyframe& key) {
   offsets[0] = key.root_translation;
   for (const auto& [name, rotation] : key.rotations) {
     const int l = model.LinkIndex(name);
-    assert(l >= 0);
+    MIMIC_CHECK(l >= 0);
     offsets[1 + l] = rotation;
   }
   return offsets;
@@ -127,12 +129,6 @@ cv::Mat ReadImage(const yaml::Node& field, const std::string& base_dir, cv::Size
 void WriteCsvHeader(std::ofstream& out, const char* header, const std::string& path) {
   if (!out) throw Error(path + ": cannot be written");
   out << header << '\n';
-}
-
-std::string Fmt(double value) {
-  char buffer[32];
-  std::snprintf(buffer, sizeof buffer, "%.9g", value);
-  return buffer;
 }
 
 // Renders and writes every frame, on as many threads as there are cores.
@@ -416,15 +412,15 @@ GenerationReport GenerateSequence(const Scenario& scenario, const std::string& o
       for (const JointPosition& j : track[k]) {
         const Eigen::Vector3d& p = j.position_in_cam;
         const Eigen::Vector2d uv = scenario.camera.Project(p);
-        joints << k << ',' << j.name << ',' << Fmt(p.x()) << ',' << Fmt(p.y()) << ',' << Fmt(p.z())
-               << ',' << Fmt(uv.x()) << ',' << Fmt(uv.y()) << '\n';
+        joints << k << ',' << j.name << ',' << FormatCsvNumber(p.x()) << ',' << FormatCsvNumber(p.y()) << ',' << FormatCsvNumber(p.z())
+               << ',' << FormatCsvNumber(uv.x()) << ',' << FormatCsvNumber(uv.y()) << '\n';
       }
       for (size_t l = 0; l < model.links.size(); ++l) {
         const Rigid3d& t = pose.cam_from_link[l];
         const Eigen::Vector3d r = t.RotationVector();
-        poses << k << ',' << model.links[l].name << ',' << Fmt(t.translation.x()) << ','
-              << Fmt(t.translation.y()) << ',' << Fmt(t.translation.z()) << ',' << Fmt(r.x())
-              << ',' << Fmt(r.y()) << ',' << Fmt(r.z()) << '\n';
+        poses << k << ',' << model.links[l].name << ',' << FormatCsvNumber(t.translation.x()) << ','
+              << FormatCsvNumber(t.translation.y()) << ',' << FormatCsvNumber(t.translation.z()) << ',' << FormatCsvNumber(r.x())
+              << ',' << FormatCsvNumber(r.y()) << ',' << FormatCsvNumber(r.z()) << '\n';
         // The seed's motion parameters: rotation about the link's joint at
         // frame k-1, then translation of that joint.
         Eigen::Vector3d dt = Eigen::Vector3d::Zero(), dr = Eigen::Vector3d::Zero();
@@ -433,9 +429,9 @@ GenerationReport GenerateSequence(const Scenario& scenario, const std::string& o
           dt = t.translation - before.translation;
           dr = RotationVectorFromMatrix(t.rotation * before.rotation.transpose());
         }
-        motion << k << ',' << model.links[l].name << ',' << Fmt(dt.x()) << ',' << Fmt(dt.y())
-               << ',' << Fmt(dt.z()) << ',' << Fmt(dr.x()) << ',' << Fmt(dr.y()) << ','
-               << Fmt(dr.z()) << '\n';
+        motion << k << ',' << model.links[l].name << ',' << FormatCsvNumber(dt.x()) << ',' << FormatCsvNumber(dt.y())
+               << ',' << FormatCsvNumber(dt.z()) << ',' << FormatCsvNumber(dr.x()) << ',' << FormatCsvNumber(dr.y()) << ','
+               << FormatCsvNumber(dr.z()) << '\n';
       }
       previous = pose;
     }

@@ -15,10 +15,10 @@
 #include <filesystem>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
-#include <sstream>
 #include <utility>
 
 #include "mimic/error.h"
+#include "text_format.h"
 
 namespace mimic {
 namespace {
@@ -46,12 +46,6 @@ std::string FourccName(uint32_t fourcc) {
     if (c != ' ' && c != '\0') name += c;  // "Y8  " style padding
   }
   return name;
-}
-
-std::string FormatNumber(double value) {
-  std::ostringstream out;
-  out << value;
-  return out.str();
 }
 
 // EINTR is a signal (Ctrl-C handlers), not a failure.
@@ -175,13 +169,25 @@ void V4l2Camera::Fail(const std::string& what) const {
   throw Error(path_ + ": " + what + " failed (" + std::strerror(err) + ")");
 }
 
-void V4l2Camera::Setup() {
-  if (options_.width <= 0 || options_.height <= 0 || options_.buffers <= 0 || !(options_.fps > 0) ||
-      options_.timeout_ms <= 0) {
-    throw Error(path_ +
-                ": invalid camera options (size, fps, buffers and "
-                "timeout must be > 0)");
+bool V4l2Options::IsValid(std::string* why) const {
+  std::string problem;
+  if (width < 1 || width > 16384 || height < 1 || height > 16384) {
+    problem = "width and height must be in [1, 16384], got " + std::to_string(width) + "x" +
+              std::to_string(height);
+  } else if (!(fps > 0 && fps <= 10000)) {
+    problem = "fps must be in (0, 10000], got " + FormatNumber(fps);
+  } else if (buffers < 1 || buffers > 32) {
+    problem = "buffers must be in [1, 32], got " + std::to_string(buffers);
+  } else if (timeout_ms < 1) {
+    problem = "timeout_ms must be at least 1, got " + std::to_string(timeout_ms);
   }
+  if (why) *why = problem;
+  return problem.empty();
+}
+
+void V4l2Camera::Setup() {
+  std::string why;
+  if (!options_.IsValid(&why)) throw Error(path_ + ": camera options: " + why);
   wake_fd_ = eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC);
   if (wake_fd_ < 0) throw Error(path_ + ": eventfd failed (" + std::strerror(errno) + ")");
   // Non-blocking, so that draining queued frames never waits.
@@ -482,6 +488,12 @@ std::vector<std::string> VideoDevicePaths() {
   std::vector<std::string> paths;
   for (auto& entry : numbered) paths.push_back(std::move(entry.second));
   return paths;
+}
+
+bool IsCameraPath(const std::string& path) {
+  std::error_code ec;
+  if (std::filesystem::is_character_file(path, ec)) return true;
+  return path.rfind("/dev/video", 0) == 0 && !std::filesystem::exists(path, ec);
 }
 
 }  // namespace mimic

@@ -590,5 +590,18 @@ TEST(CalibrationTest, PreviewIsTheImageInColourWithTheBoardDrawn) {
   EXPECT_GT(cv::norm(drawn, plain, cv::NORM_L1), 0.0);
 }
 
+TEST(CaptureViews, OutOfRangeOptionsAreNamed) {
+  CaptureOptions options;
+  std::string why;
+  EXPECT_TRUE(options.IsValid(&why));
+  options.max_views = 0;
+  EXPECT_FALSE(options.IsValid(&why));
+  EXPECT_EQ(why, "max_views must be at least 1, got 0");
+  options = {};
+  options.max_still_px = 0;
+  EXPECT_FALSE(options.IsValid(&why));
+  EXPECT_NE(why.find("max_still_px"), std::string::npos) << why;
+}
+
 }  // namespace
 }  // namespace mimic

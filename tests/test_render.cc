@@ -3,6 +3,9 @@
 #include <gtest/gtest.h>
 
 #include <random>
+#include <string>
+
+#include "mimic/error.h"
 
 namespace mimic {
 namespace {
@@ -201,6 +204,26 @@ TEST(Render, GeometryBehindTheCameraIsNotDrawn) {
   const ModelPose pose{{Rigid3d(Eigen::Matrix3d::Identity(), Eigen::Vector3d(0, 0, -1))}};
   const RenderOutput out = Renderer(camera).Render(model, pose, {LinkAppearance{}});
   EXPECT_EQ(cv::countNonZero(out.coverage), 0);
+}
+
+TEST(RenderOptions, AnOutOfRangeOptionIsNamed) {
+  std::string why;
+  EXPECT_TRUE(RenderOptions{}.IsValid(&why));
+  EXPECT_EQ(why, "");
+  EXPECT_FALSE((RenderOptions{0, 0.01}.IsValid(&why)));
+  EXPECT_EQ(why, "supersampling must be in [1, 16], got 0");
+  EXPECT_FALSE((RenderOptions{3, -1}.IsValid(&why)));
+  EXPECT_NE(why.find("near_plane"), std::string::npos) << why;
+  Camera camera;
+  camera.width = 8;
+  camera.height = 8;
+  camera.fx = camera.fy = 8;
+  try {
+    Renderer renderer(camera, RenderOptions{17, 0.01});
+    ADD_FAILURE() << "no error";
+  } catch (const Error& e) {
+    EXPECT_STREQ(e.what(), "render options: supersampling must be in [1, 16], got 17");
+  }
 }
 
 }  // namespace

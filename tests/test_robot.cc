@@ -729,5 +729,27 @@ TEST(RetargetArm, HangingArmHangsAndContinuityHoldsTheWrist) {
   for (const auto& [joint, angle] : r.posture) EXPECT_NEAR(again.posture.at(joint), angle, 1e-6);
 }
 
+TEST(RetargetArm, OutOfRangeOptionsAreNamed) {
+  RetargetOptions options;
+  std::string why;
+  EXPECT_TRUE(options.IsValid(&why));
+  options.max_iterations = 0;
+  EXPECT_FALSE(options.IsValid(&why));
+  EXPECT_EQ(why, "max_iterations must be at least 1, got 0");
+  options = {};
+  options.robot_from_camera *= 2;
+  EXPECT_FALSE(options.IsValid(&why));
+  EXPECT_EQ(why, "robot_from_camera must be a rotation");
+  options = {};
+  options.continuity_weight = -1;
+  try {
+    RetargetArm(Mini(), MiniArm(), Eigen::Vector3d(0, 1, 0), Eigen::Vector3d(0, 1, 0), {}, options);
+    ADD_FAILURE() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("retarget options: continuity_weight"), std::string::npos)
+        << e.what();
+  }
+}
+
 }  // namespace
 }  // namespace mimic

@@ -369,5 +369,28 @@ TEST(V4l2CameraTest, SystemDeviceReportsAMissingCamera) {
   EXPECT_EQ(lines, std::vector<std::string>{"/dev/video-mimic-test-none: no such device"});
 }
 
+TEST(V4l2CameraTest, RefusesOutOfRangeOptionsNamingThem) {
+  FakeCameraConfig config;
+  auto fake = std::make_shared<FakeV4l2Device>(config);
+  V4l2Options options;
+  options.fps = 0;
+  try {
+    V4l2Camera camera("/dev/video0", options, fake);
+    ADD_FAILURE() << "no error";
+  } catch (const Error& e) {
+    EXPECT_EQ(std::string(e.what()), "/dev/video0: camera options: fps must be in (0, 10000], got 0");
+  }
+  EXPECT_EQ(fake->open_fds(), 0);
+  std::string why;
+  options = {};
+  options.buffers = 0;
+  EXPECT_FALSE(options.IsValid(&why));
+  EXPECT_EQ(why, "buffers must be in [1, 32], got 0");
+  options = {};
+  options.width = 0;
+  EXPECT_FALSE(options.IsValid(&why));
+  EXPECT_EQ(why, "width and height must be in [1, 16384], got 0x480");
+}
+
 }  // namespace
 }  // namespace mimic

@@ -79,6 +79,8 @@ struct CaptureOptions {
   bool automatic = true;    // choose: views are taken without a key too
   double min_move_px = 0;   // BoardMoved's threshold, px; 0: 5 % of the image diagonal
   double max_still_px = 2;  // held still: the board moved less than this since the frame before
+  // False, with the offending option named in *WHY, when a value is out of range.
+  bool IsValid(std::string* why = nullptr) const;
 };
 
 struct CaptureHooks {

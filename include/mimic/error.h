@@ -1,6 +1,6 @@
 // Errors that are the user's: bad configuration or input. The message is one
 // line and names the file and the field, so apps/ can print it and exit
-// non-zero. Broken invariants inside the library are bugs and use assert.
+// non-zero. Broken invariants inside the library are bugs: MIMIC_CHECK (check.h).
 #pragma once
 
 #include <stdexcept>

@@ -11,6 +11,7 @@
 #pragma once
 
 #include <opencv2/core.hpp>
+#include <string>
 #include <vector>
 
 #include "mimic/camera.h"
@@ -21,7 +22,8 @@ namespace mimic {
 struct RenderOptions {
   int supersampling = 3;     // samples per pixel along each axis; odd puts one at the centre
   double near_plane = 0.01;  // metres; triangles with a vertex nearer are skipped
-  bool IsValid() const { return supersampling >= 1 && supersampling <= 16 && near_plane > 0; }
+  // False, with the offending option named in *WHY, when a value is out of range.
+  bool IsValid(std::string* why = nullptr) const;
 };
 
 // How a link looks: a texture addressed by the mesh's UVs (u wraps around,

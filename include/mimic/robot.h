@@ -92,6 +92,8 @@ struct RetargetOptions {
   // with a tenth of it, pulled towards itself.
   double continuity_weight = 0.05;
   int max_iterations = 50;  // per Ceres solve
+  // False, with the offending option named in *WHY, when a value is out of range.
+  bool IsValid(std::string* why = nullptr) const;
 };
 
 struct RetargetResult {

@@ -39,6 +39,8 @@ struct V4l2Options {
   int buffers = 4;        // mmap buffers requested
   int timeout_ms = 2000;  // Next() gives up after this long without a frame
   bool color = true;      // also hand over Frame::color (costs a conversion per frame)
+  // False, with the offending option named in *WHY, when a value is out of range.
+  bool IsValid(std::string* why = nullptr) const;
 };
 
 // Why a camera ended, so that an app can choose its exit code.
@@ -125,5 +127,10 @@ std::vector<std::string> ListCameras(V4l2Device& device, const std::vector<std::
 
 // /dev/video* in number order.
 std::vector<std::string> VideoDevicePaths();
+
+// Whether a SOURCE argument names a camera: a character device, or a
+// /dev/video* that does not exist (so that opening it says "no such device"
+// rather than treating it as a missing file).
+bool IsCameraPath(const std::string& path);
 
 }  // namespace mimic

@@ -70,6 +70,7 @@ add_library(mimic
   src/display.cc
   src/frame_source.cc
   src/geometry.cc
+  src/image_pyramid.cc
   src/initialize.cc
   src/live_source.cc
   src/ml_estimator.cc

@@ -160,7 +160,7 @@ ModelTexture ProjectTexture(const Model& model, const Camera& camera, const Mode
                             const cv::Mat& image, int texture_size) {
   cv::Mat color = image;
   if (image.channels() == 1) cv::cvtColor(image, color, cv::COLOR_GRAY2BGR);
-  const Renderer renderer(camera, RenderOptions{1, 0.01});
+  const Renderer renderer(camera, kVisibilityRendering);
   cv::Mat depth, link_id;
   renderer.RenderDepth(model, pose, &depth, &link_id);
 

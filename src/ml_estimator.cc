@@ -7,6 +7,8 @@
 #include <memory>
 
 #include "intensity_residual.h"
+#include "mimic/check.h"
+#include "text_format.h"
 
 namespace mimic {
 namespace {
@@ -129,8 +131,20 @@ std::vector<double> InverseSigmas(const ImagePyramid& frame, int level,
   return inverse;
 }
 
+SolverTermination FromCeres(ceres::TerminationType type) {
+  switch (type) {
+    case ceres::CONVERGENCE: return SolverTermination::kConvergence;
+    case ceres::NO_CONVERGENCE: return SolverTermination::kNoConvergence;
+    case ceres::FAILURE: return SolverTermination::kFailure;
+    case ceres::USER_SUCCESS: return SolverTermination::kUserSuccess;
+    case ceres::USER_FAILURE: return SolverTermination::kUserFailure;
+  }
+  return SolverTermination::kFailure;
+}
+
+// Returns the iterations Ceres took; *termination says how it ended.
 int Solve(ceres::CostFunction* cost, double huber, LinkMotion* motion, bool with_translation,
-          int max_iterations) {
+          int max_iterations, SolverTermination* termination) {
   ceres::Problem::Options problem_options;
   ceres::Problem problem(problem_options);
   ceres::LossFunction* loss = huber > 0 ? new ceres::HuberLoss(huber) : nullptr;
@@ -149,10 +163,52 @@ int Solve(ceres::CostFunction* cost, double huber, LinkMotion* motion, bool with
   options.gradient_tolerance = 1e-14;
   ceres::Solver::Summary summary;
   ceres::Solve(options, &problem, &summary);
+  *termination = FromCeres(summary.termination_type);
   return summary.num_successful_steps + summary.num_unsuccessful_steps;
 }
 
 }  // namespace
+
+bool ErrorModelOptions::IsValid(std::string* why) const {
+  std::string problem;
+  if (!(camera_noise_sigma > 0)) {
+    problem = "camera_noise_sigma must be a positive number of grey levels, got " +
+              FormatNumber(camera_noise_sigma);
+  } else if (!(shape_sigma >= 0)) {
+    problem = "shape_sigma must be >= 0 m, got " + FormatNumber(shape_sigma);
+  }
+  if (why) *why = problem;
+  return problem.empty();
+}
+
+bool EstimatorOptions::IsValid(std::string* why) const {
+  std::string problem;
+  if (!error_model.IsValid(&problem)) {
+    problem = "error_model." + problem;
+  } else if (!(max_iterations > 0)) {
+    problem = "max_iterations must be positive, got " + std::to_string(max_iterations);
+  } else if (!(reweightings >= 0)) {
+    problem = "reweightings must be >= 0, got " + std::to_string(reweightings);
+  } else if (!(update_tolerance >= 0)) {
+    problem = "update_tolerance must be >= 0, got " + FormatNumber(update_tolerance);
+  } else if (!(huber_threshold >= 0)) {
+    problem = "huber_threshold must be >= 0 sigmas, got " + FormatNumber(huber_threshold);
+  }
+  if (why) *why = problem;
+  return problem.empty();
+}
+
+const char* SolverTerminationName(SolverTermination termination) {
+  switch (termination) {
+    case SolverTermination::kNotSolved: return "not solved";
+    case SolverTermination::kConvergence: return "convergence";
+    case SolverTermination::kNoConvergence: return "no convergence";
+    case SolverTermination::kFailure: return "failure";
+    case SolverTermination::kUserSuccess: return "user success";
+    case SolverTermination::kUserFailure: return "user failure";
+  }
+  return "?";
+}
 
 double IntensityErrorVariance(const Eigen::Vector2d& gradient,
                               const Eigen::Matrix<double, 2, 3>& projection_jacobian,
@@ -176,8 +232,9 @@ EstimateSummary EstimateLinkMotion(const ImagePyramid& frame,
                                    const std::vector<PointObservation>& points,
                                    const Eigen::Vector3d& center, bool estimate_translation,
                                    const EstimatorOptions& options, LinkMotion* motion) {
+  MIMIC_CHECK(motion != nullptr);
   EstimateSummary summary;
-  summary.points = static_cast<int>(points.size());
+  summary.points_given = static_cast<int>(points.size());
   if (points.size() < (estimate_translation ? 6u : 3u)) {
     summary.message = "too few observation points";
     return summary;
@@ -200,8 +257,8 @@ EstimateSummary EstimateLinkMotion(const ImagePyramid& frame,
           InverseSigmas(frame, level, points, center, *motion, options.error_model);
       auto* cost = new LinkCostFunction(frame, level, points, inverse_sigma, center,
                                         estimate_translation);
-      summary.iterations +=
-          Solve(cost, options.huber_threshold, motion, estimate_translation, options.max_iterations);
+      summary.iterations += Solve(cost, options.huber_threshold, motion, estimate_translation,
+                                  options.max_iterations, &summary.termination);
       const double change = std::max((motion->rotation - before.rotation).norm(),
                                      (motion->translation - before.translation).norm());
       if (s > 0 && change < options.update_tolerance) break;
@@ -234,7 +291,7 @@ EstimateSummary EstimateLinkMotion(const ImagePyramid& frame,
     sum2 += fd * fd;
     ++used;
   }
-  summary.points = used;
+  summary.points_in_image = used;
   summary.residual_rms = used > 0 ? std::sqrt(sum2 / used) : 0;
   const Eigen::MatrixXd information = j.transpose() * j;
   Eigen::LDLT<Eigen::MatrixXd> ldlt(information);

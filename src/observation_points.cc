@@ -1,65 +1,81 @@
 #include "mimic/observation_points.h"
 
 #include <algorithm>
-#include <cassert>
 #include <cmath>
 #include <opencv2/imgproc.hpp>
 
+#include "mimic/check.h"
 #include "mimic/render.h"
+#include "text_format.h"
 
 namespace mimic {
 
-ImagePyramid::ImagePyramid(const cv::Mat& grey, const Camera& camera, int levels,
-                           bool with_gradients, double smoothing_sigma) {
-  assert(levels >= 1);
-  cv::Mat level;
-  grey.convertTo(level, CV_32F);
-  if (smoothing_sigma > 0) cv::GaussianBlur(level, level, cv::Size(), smoothing_sigma);
-  Camera c = camera;
-  for (int l = 0; l < levels; ++l) {
-    if (l > 0) {
-      cv::Mat down;
-      cv::pyrDown(level, down);
-      level = down;
-      // pyrDown's output pixel x sits at input 2x: halve, no half-pixel shift.
-      c.fx *= 0.5;
-      c.fy *= 0.5;
-      c.cx *= 0.5;
-      c.cy *= 0.5;
-      c.width = level.cols;
-      c.height = level.rows;
-    }
-    cv::Mat gx, gy;
-    if (with_gradients) {
-      cv::Sobel(level, gx, CV_32F, 1, 0, 3, 1.0 / 8);
-      cv::Sobel(level, gy, CV_32F, 0, 1, 3, 1.0 / 8);
-    }
-    images_.push_back(level);
-    gradient_x_.push_back(gx);
-    gradient_y_.push_back(gy);
-    cameras_.push_back(c);
+bool ObservationOptions::IsValid(std::string* why) const {
+  std::string problem;
+  if (!(min_gradient >= 0)) {
+    problem = "min_gradient must be >= 0 grey levels per pixel, got " + FormatNumber(min_gradient);
+  } else if (!(max_points_per_link > 0)) {
+    problem = "max_points_per_link must be positive, got " + std::to_string(max_points_per_link);
+  } else if (!(cell_size >= 1)) {
+    problem = "cell_size must be at least 1 pixel, got " + std::to_string(cell_size);
+  } else if (!(silhouette_margin >= 0)) {
+    problem = "silhouette_margin must be >= 0 pixels, got " + std::to_string(silhouette_margin);
+  } else if (!(min_view_cosine >= 0 && min_view_cosine < 1)) {
+    problem = "min_view_cosine must be in [0, 1), got " + FormatNumber(min_view_cosine);
   }
+  if (why) *why = problem;
+  return problem.empty();
 }
 
-float SampleBilinear(const cv::Mat& image, const Eigen::Vector2d& pixel) {
-  const double x = std::clamp(pixel.x(), 0.0, image.cols - 1.0);
-  const double y = std::clamp(pixel.y(), 0.0, image.rows - 1.0);
-  const int x0 = std::min(static_cast<int>(x), image.cols - 2 < 0 ? 0 : image.cols - 2);
-  const int y0 = std::min(static_cast<int>(y), image.rows - 2 < 0 ? 0 : image.rows - 2);
-  const int x1 = std::min(x0 + 1, image.cols - 1), y1 = std::min(y0 + 1, image.rows - 1);
-  const float fx = float(x - x0), fy = float(y - y0);
-  const float* r0 = image.ptr<float>(y0);
-  const float* r1 = image.ptr<float>(y1);
-  return (r0[x0] * (1 - fx) + r0[x1] * fx) * (1 - fy) + (r1[x0] * (1 - fx) + r1[x1] * fx) * fy;
+bool IsVisibleAt(const VisibilityView& view, int u, int v, int link, const Eigen::Vector3d& point,
+                 const Eigen::Vector3d& normal, const VisibilityTest& test) {
+  if (view.link_id.at<int>(v, u) != link) return false;
+  if (std::fabs(view.depth.at<float>(v, u) - point.z()) > test.depth_tolerance) return false;
+  const int m = test.silhouette_margin;
+  if (m > 0) {
+    auto shows_link = [&](int x, int y) {
+      if (x < 0 || y < 0 || x >= view.link_id.cols || y >= view.link_id.rows) {
+        return !test.image_edge_is_outline;
+      }
+      return view.link_id.at<int>(y, x) == link;
+    };
+    if (!shows_link(u, v - m) || !shows_link(u, v + m) || !shows_link(u - m, v) ||
+        !shows_link(u + m, v)) {
+      return false;
+    }
+  }
+  if (-normal.dot(point.normalized()) < test.min_view_cosine) return false;
+  return true;
+}
+
+bool IsVisible(const VisibilityView& view, const Camera& camera, int link,
+               const Eigen::Vector3d& point, const Eigen::Vector3d& normal,
+               const VisibilityTest& test) {
+  if (point.z() <= 0) return false;
+  const Eigen::Vector2d px = camera.Project(point);
+  const int u = static_cast<int>(std::lround(px.x())), v = static_cast<int>(std::lround(px.y()));
+  const int edge = test.image_edge_is_outline ? test.silhouette_margin : 0;
+  if (u < edge || v < edge || u >= camera.width - edge || v >= camera.height - edge) return false;
+  return IsVisibleAt(view, u, v, link, point, normal, test);
 }
 
 std::vector<ObservationPoint> SelectObservationPoints(const Model& model, const ModelPose& pose,
                                                       const ImagePyramid& first,
                                                       const ObservationOptions& options) {
-  assert(options.IsValid());
+  MIMIC_CHECK(options.IsValid());
   const Camera& camera = first.camera(0);
-  cv::Mat depth, link_id, triangle_id;
-  Renderer(camera, RenderOptions{1, 0.01}).RenderDepth(model, pose, &depth, &link_id, &triangle_id);
+  VisibilityView view;
+  cv::Mat triangle_id;
+  Renderer(camera, kVisibilityRendering)
+      .RenderDepth(model, pose, &view.depth, &view.link_id, &triangle_id);
+  // The tracker's test (IsVisible), with the two differences it documents:
+  // the point is on the rendered surface by construction, and a link may run
+  // off the image's edge.
+  VisibilityTest visible;
+  visible.silhouette_margin = options.silhouette_margin;
+  visible.min_view_cosine = options.min_view_cosine;
+  visible.depth_tolerance = 0;
+  visible.image_edge_is_outline = false;
 
   struct Candidate {
     double strength;
@@ -68,9 +84,10 @@ std::vector<ObservationPoint> SelectObservationPoints(const Model& model, const 
   std::vector<ObservationPoint> points;
   const int m = options.silhouette_margin;
   for (size_t l = 0; l < model.links.size(); ++l) {
-    // Interior of the link: every pixel within the margin shows this link,
-    // so no sample mixes it with the background or another link.
-    cv::Mat mask = (link_id == int(l));
+    // Where to look: the interior of the link, every pixel within the margin
+    // showing it, so that no sample mixes it with the background or another
+    // link. Stricter than IsVisible's four pixels, which it implies.
+    cv::Mat mask = (view.link_id == int(l));
     if (m > 0) cv::erode(mask, mask, cv::getStructuringElement(cv::MORPH_RECT, {2 * m + 1, 2 * m + 1}));
     const Rigid3d link_from_cam = pose.cam_from_link[l].Inverse();
     const TriangleMesh& mesh = model.links[l].mesh;
@@ -98,7 +115,8 @@ std::vector<ObservationPoint> SelectObservationPoints(const Model& model, const 
     int kept = 0;
     for (const Candidate& c : candidates) {
       if (kept >= options.max_points_per_link) break;
-      const Eigen::Vector3d in_cam = camera.Unproject(Eigen::Vector2d(c.x, c.y), depth.at<float>(c.y, c.x));
+      const Eigen::Vector3d in_cam =
+          camera.Unproject(Eigen::Vector2d(c.x, c.y), view.depth.at<float>(c.y, c.x));
       const int t = triangle_id.at<int>(c.y, c.x);
       if (t < 0) continue;
       const Eigen::Vector3i& tri = mesh.triangles[t];
@@ -107,7 +125,7 @@ std::vector<ObservationPoint> SelectObservationPoints(const Model& model, const 
       if (normal.norm() < 1e-15) continue;
       normal.normalize();
       const Eigen::Vector3d normal_in_cam = pose.cam_from_link[l].rotation * normal;
-      if (-normal_in_cam.dot(in_cam.normalized()) < options.min_view_cosine) continue;
+      if (!IsVisibleAt(view, c.x, c.y, int(l), in_cam, normal_in_cam, visible)) continue;
 
       ObservationPoint p;
       p.link = static_cast<int>(l);

@@ -113,7 +113,7 @@ cv::Mat DrawOverlay(const cv::Mat& frame, const Model& model, const Camera& came
   static const cv::Vec3b kColors[] = {{0, 255, 255}, {255, 0, 255}, {255, 255, 0},
                                       {0, 128, 255}, {0, 255, 0},   {255, 128, 0}};
   cv::Mat depth, link_id;
-  Renderer(camera, RenderOptions{1, 0.01}).RenderDepth(model, pose, &depth, &link_id);
+  Renderer(camera, kVisibilityRendering).RenderDepth(model, pose, &depth, &link_id);
   for (int y = 1; y + 1 < out.rows; ++y) {
     for (int x = 1; x + 1 < out.cols; ++x) {
       const int l = link_id.at<int>(y, x);

@@ -78,6 +78,7 @@ struct Scene {
   cv::Mat background;
   cv::Mat frame_a, frame_b, frame_c;
   std::vector<ObservationPoint> points;
+  VisibilityView view_a;  // the model rendered at frame A, for visibility
 
   Eigen::Vector3d Shoulder() const { return pose_a.cam_from_link[kUpperArm].translation; }
   Eigen::Vector3d Elbow() const { return pose_a.cam_from_link[kForearm].translation; }
@@ -92,19 +93,12 @@ struct Scene {
     return ImagePyramid(frame, camera, options.pyramid_levels, /*with_gradients=*/false,
                         options.smoothing_sigma);
   }
-  // The link's points at frame A, as the tracker gathers them.
+  // The link's points visible at frame A, as the tracker gathers them (with
+  // no position error: there is no earlier estimate).
   std::vector<PointObservation> Observations(int link) const {
-    std::vector<PointObservation> result;
     const Rigid3d& cam_from_link = pose_a.cam_from_link[link];
-    for (const ObservationPoint& p : points) {
-      if (p.link != link) continue;
-      PointObservation o;
-      o.point = cam_from_link * p.point_in_link;
-      o.normal = cam_from_link.rotation * p.normal_in_link;
-      o.source = &p;
-      result.push_back(o);
-    }
-    return result;
+    return VisibleObservations(points, link, view_a, camera, TrackingVisibility(options),
+                               cam_from_link, cam_from_link);
   }
 };
 
@@ -140,6 +134,8 @@ const Scene& TheScene() {
     const ImagePyramid first(s->frame_a, s->camera, s->options.pyramid_levels,
                              /*with_gradients=*/true, s->options.smoothing_sigma);
     s->points = SelectObservationPoints(s->model, s->pose_a, first, s->options.points);
+    Renderer(s->camera, kVisibilityRendering)
+        .RenderDepth(s->model, s->pose_a, &s->view_a.depth, &s->view_a.link_id);
     return s;
   }();
   return *scene;
@@ -175,6 +171,13 @@ TEST(MlEstimatorSceneTest, HasTheIntendedImageMotionAndEnoughPoints) {
               7.7, 0.2);
   EXPECT_GT(s.Observations(kUpperArm).size(), 500u);
   EXPECT_GT(s.Observations(kForearm).size(), 300u);
+  // Where they were selected, every point passes the tracker's visibility
+  // test: selection and tracking make the same decision.
+  for (const int link : {kUpperArm, kForearm}) {
+    size_t selected = 0;
+    for (const ObservationPoint& p : s.points) selected += p.link == link;
+    EXPECT_EQ(s.Observations(link).size(), selected) << "link " << link;
+  }
 }
 
 TEST(MlEstimatorTest, RecoversTheRootsSixParameters) {
@@ -193,7 +196,8 @@ TEST(MlEstimatorTest, RecoversTheRootsSixParameters) {
   // Near the noise floor: sqrt(2) x 0.58 grey levels of noise and
   // quantisation, plus what the rendering's sampling changes with the pose.
   EXPECT_LT(summary.residual_rms, 1.5);
-  EXPECT_EQ(summary.points, static_cast<int>(s.Observations(kUpperArm).size()));
+  EXPECT_EQ(summary.points_given, static_cast<int>(s.Observations(kUpperArm).size()));
+  EXPECT_EQ(summary.points_in_image, summary.points_given);
 }
 
 TEST(MlEstimatorTest, RecoversTheChildsRotationAboutItsJoint) {
@@ -418,7 +422,8 @@ TEST(MlEstimatorDerivativeTest, SummaryMatchesAutoDiffOfTheResidualAtTheSolution
       sum2 += residual * sigma * residual * sigma;
       ++used;
     }
-    EXPECT_EQ(summary.points, used);
+    EXPECT_EQ(summary.points_in_image, used);
+    EXPECT_EQ(summary.PointsUsed(), used);
     EXPECT_NEAR(summary.residual_rms, std::sqrt(sum2 / used), 1e-9 * summary.residual_rms);
     const Eigen::MatrixXd covariance = information.inverse();
     const Eigen::MatrixXd from_summary = summary.covariance.topLeftCorner(k, k);
@@ -553,6 +558,9 @@ TEST(EstimateSummaryTest, RootCovarianceIsSymmetricPositiveDefinite) {
   EXPECT_TRUE(IsSymmetricPositiveDefinite(summary.covariance)) << summary.covariance;
   EXPECT_GT(summary.iterations, 0);
   EXPECT_TRUE(summary.message.empty()) << summary.message;
+  // The last solve starts at the re-weighted estimate and stops at a tolerance.
+  EXPECT_EQ(summary.termination, SolverTermination::kConvergence)
+      << SolverTerminationName(summary.termination);
 }
 
 TEST(EstimateSummaryTest, ChildCovarianceHasNoTranslationBlock) {
@@ -579,6 +587,11 @@ TEST(EstimateSummaryTest, TooFewPointsIsNotUsable) {
         EstimateLinkMotion(pyramid, few, s.Shoulder(), with_translation, s.options.estimator, &m);
     EXPECT_FALSE(summary.usable);
     EXPECT_FALSE(summary.message.empty());
+    EXPECT_EQ(summary.termination, SolverTermination::kNotSolved);
+    EXPECT_EQ(summary.iterations, 0);
+    // No solution to look at: the tracker counts every point it gave.
+    EXPECT_EQ(summary.points_in_image, -1);
+    EXPECT_EQ(summary.PointsUsed(), static_cast<int>(few.size()));
     EXPECT_EQ(m.rotation, Eigen::Vector3d(0.1, 0.2, 0.3));  // untouched
   }
   // Enough points, but none of them inside the image.
@@ -588,8 +601,43 @@ TEST(EstimateSummaryTest, TooFewPointsIsNotUsable) {
   const EstimateSummary summary =
       EstimateLinkMotion(pyramid, outside, s.Shoulder(), true, s.options.estimator, &m);
   EXPECT_FALSE(summary.usable);
-  EXPECT_EQ(summary.points, 0);
+  EXPECT_EQ(summary.points_given, static_cast<int>(outside.size()));
+  EXPECT_EQ(summary.points_in_image, 0);
+  EXPECT_EQ(summary.PointsUsed(), 0);
+  EXPECT_NE(summary.termination, SolverTermination::kNotSolved);
   EXPECT_FALSE(summary.message.empty());
+}
+
+TEST(EstimatorOptionsTest, OutOfRangeOptionsAreNamed) {
+  struct Case {
+    const char* name;
+    void (*spoil)(EstimatorOptions*);
+    const char* why;
+  };
+  const Case cases[] = {
+      {"noise", [](EstimatorOptions* o) { o->error_model.camera_noise_sigma = 0; },
+       "error_model.camera_noise_sigma must be a positive number of grey levels, got 0"},
+      {"shape", [](EstimatorOptions* o) { o->error_model.shape_sigma = -0.001; },
+       "error_model.shape_sigma must be >= 0 m, got -0.001"},
+      {"iterations", [](EstimatorOptions* o) { o->max_iterations = 0; },
+       "max_iterations must be positive, got 0"},
+      {"reweightings", [](EstimatorOptions* o) { o->reweightings = -1; },
+       "reweightings must be >= 0, got -1"},
+      {"tolerance", [](EstimatorOptions* o) { o->update_tolerance = NAN; },
+       "update_tolerance must be >= 0, got nan"},
+      {"huber", [](EstimatorOptions* o) { o->huber_threshold = -2; },
+       "huber_threshold must be >= 0 sigmas, got -2"},
+  };
+  std::string why = "untouched";
+  EXPECT_TRUE(EstimatorOptions{}.IsValid(&why));
+  EXPECT_EQ(why, "");
+  for (const Case& c : cases) {
+    EstimatorOptions options;
+    c.spoil(&options);
+    EXPECT_FALSE(options.IsValid()) << c.name;
+    EXPECT_FALSE(options.IsValid(&why)) << c.name;
+    EXPECT_EQ(why, c.why) << c.name;
+  }
 }
 
 }  // namespace

@@ -278,7 +278,8 @@ TEST(ObservationPoints, LieOnTheVisibleSurfaceAwayFromOutlines) {
   const std::vector<ObservationPoint> points =
       SelectObservationPoints(f.s.model, f.pose, f.pyramid, o);
   cv::Mat depth, link_id;
-  Renderer(f.s.camera, RenderOptions{1, 0.01}).RenderDepth(f.s.model, f.pose, &depth, &link_id);
+  Renderer(f.s.camera, kVisibilityRendering).RenderDepth(f.s.model, f.pose, &depth, &link_id);
+  const VisibilityView view{depth, link_id};
 
   std::vector<int> count(f.s.model.links.size(), 0);
   std::set<std::tuple<int, int, int>> cells;
@@ -304,6 +305,9 @@ TEST(ObservationPoints, LieOnTheVisibleSurfaceAwayFromOutlines) {
     // Facing the camera.
     const Eigen::Vector3d normal = f.pose.cam_from_link[p.link].rotation * p.normal_in_link;
     EXPECT_GE(-normal.dot(in_cam.normalized()), o.min_view_cosine - 1e-9);
+    // So visible by the test the tracker applies to every frame.
+    EXPECT_TRUE(IsVisible(view, f.s.camera, p.link, in_cam, normal, TrackingVisibility(f.options)))
+        << "at " << u << "," << v;
 
     // Not within the margin of any outline: the whole square shows this link.
     const int m = o.silhouette_margin;
@@ -370,6 +374,62 @@ TEST(ObservationPoints, TheCapKeepsTheStrongestPoints) {
   }
 }
 
+// IsVisible on a hand-made view: link 0 everywhere at 1 m, seen by a
+// 640x480 camera; the point is on that surface, facing the camera.
+struct VisibilityFixture {
+  Camera camera;
+  VisibilityView view;
+  VisibilityTest test;  // margin 2, the tracker's
+  VisibilityFixture() {
+    camera.width = 640;
+    camera.height = 480;
+    camera.fx = camera.fy = 500;
+    camera.cx = 319.5;
+    camera.cy = 239.5;
+    view.depth = cv::Mat(480, 640, CV_32F, cv::Scalar(1.0f));
+    view.link_id = cv::Mat(480, 640, CV_32S, cv::Scalar(0));
+  }
+  // The point on the surface seen at pixel (u, v).
+  Eigen::Vector3d At(int u, int v) const { return camera.Unproject(Eigen::Vector2d(u, v), 1.0); }
+  bool Visible(int u, int v, const VisibilityTest& t) const {
+    return IsVisible(view, camera, 0, At(u, v), Eigen::Vector3d(0, 0, -1), t);
+  }
+};
+
+TEST(Visibility, OnTheLinksSurfaceFacingTheCamera) {
+  VisibilityFixture f;
+  EXPECT_TRUE(f.Visible(320, 240, f.test));
+  EXPECT_FALSE(IsVisible(f.view, f.camera, 1, f.At(320, 240), {0, 0, -1}, f.test));  // another link
+  // Hidden: the rendered surface is 2 cm in front of the point.
+  EXPECT_FALSE(IsVisible(f.view, f.camera, 0, 1.02 * f.At(320, 240), {0, 0, -1}, f.test));
+  EXPECT_TRUE(IsVisible(f.view, f.camera, 0, 1.005 * f.At(320, 240), {0, 0, -1}, f.test));
+  // Turned away: 80 degrees from the line of sight is below the cosine of 0.25.
+  const Eigen::Vector3d oblique(std::sin(1.4), 0, -std::cos(1.4));
+  EXPECT_FALSE(IsVisible(f.view, f.camera, 0, f.At(320, 240), oblique, f.test));
+  EXPECT_FALSE(IsVisible(f.view, f.camera, 0, -f.At(320, 240), {0, 0, 1}, f.test));  // behind
+}
+
+TEST(Visibility, ReadsTheFourPixelsAtTheMargin) {
+  VisibilityFixture f;
+  f.view.link_id.at<int>(240, 322) = -1;  // two pixels to the right
+  EXPECT_FALSE(f.Visible(320, 240, f.test));
+  f.view.link_id.at<int>(240, 322) = 0;
+  f.view.link_id.at<int>(242, 322) = -1;  // the diagonal is not read (selection's erosion is)
+  EXPECT_TRUE(f.Visible(320, 240, f.test));
+}
+
+TEST(Visibility, TheImageEdgeIsAnOutlineOnlyForTheTracker) {
+  VisibilityFixture f;
+  VisibilityTest selection = f.test;
+  selection.image_edge_is_outline = false;
+  for (const auto& [u, v] : {std::pair{1, 240}, std::pair{320, 478}, std::pair{638, 1}}) {
+    EXPECT_FALSE(f.Visible(u, v, f.test)) << u << "," << v;
+    EXPECT_TRUE(f.Visible(u, v, selection)) << u << "," << v;
+  }
+  EXPECT_TRUE(f.Visible(2, 240, f.test));
+  EXPECT_FALSE(f.Visible(640, 240, selection));  // outside the image
+}
+
 // ---- 3. Tracking seed_arm ----------------------------------------------------
 
 TEST(Tracker, FollowsSeedArmWithinTwoMillimetres) {
@@ -388,6 +448,7 @@ TEST(Tracker, FollowsSeedArmWithinTwoMillimetres) {
     const FrameEstimate& e = estimates[k];
     SCOPED_TRACE("frame " + std::to_string(k));
     EXPECT_EQ(e.status, TrackStatus::kOk) << e.message;
+    EXPECT_EQ(e.lost_reason, LostReason::kNone);
     EXPECT_EQ(e.frame, k);
     EXPECT_DOUBLE_EQ(e.timestamp, k * dt);
     EXPECT_TRUE(FiniteEstimate(e));
@@ -433,6 +494,27 @@ Tracker TrackedTo(int last) {
     EXPECT_EQ(e.status, TrackStatus::kOk) << "frame " << k << ": " << e.message;
   }
   return tracker;
+}
+
+// A lost frame's reason and its message (stats.csv's) say the same thing.
+void ExpectReasonInWords(const FrameEstimate& e) {
+  SCOPED_TRACE("message '" + e.message + "'");
+  ASSERT_EQ(e.status, TrackStatus::kLost);
+  const std::string& m = e.message;
+  auto ends_with = [&m](const std::string& end) {
+    return m.size() >= end.size() && m.compare(m.size() - end.size(), end.size(), end) == 0;
+  };
+  switch (e.lost_reason) {
+    case LostReason::kNone: ADD_FAILURE() << "lost without a reason"; break;
+    case LostReason::kTooFewPoints: EXPECT_TRUE(ends_with(" observation points")); break;
+    case LostReason::kNotUsable: EXPECT_NE(m.find(": "), std::string::npos); break;
+    case LostReason::kHighResidual: EXPECT_NE(m.find(": residual "), std::string::npos); break;
+    case LostReason::kJointOutside:
+      EXPECT_EQ(m.rfind("joint '", 0), 0u);
+      EXPECT_TRUE(ends_with("' left the image"));
+      break;
+    case LostReason::kNotFinite: EXPECT_EQ(m, "the estimate is not finite"); break;
+  }
 }
 
 bool SamePose(const ModelPose& a, const ModelPose& b) {
@@ -522,6 +604,9 @@ TEST(Tracker, ArmOutOfTheImageIsLostWithFiniteValues) {
   const FrameEstimate e = tracker.Track(empty, 3, 0.1);
   EXPECT_EQ(e.status, TrackStatus::kLost);
   EXPECT_FALSE(e.message.empty());
+  // The frame shows only the background where the arm is predicted.
+  EXPECT_EQ(e.lost_reason, LostReason::kHighResidual);
+  ExpectReasonInWords(e);
   EXPECT_TRUE(FiniteEstimate(e));
   EXPECT_TRUE(SamePose(e.pose, tracker.pose()));
   // A lost frame predicts nothing, and the next frames run without crashing.
@@ -529,6 +614,7 @@ TEST(Tracker, ArmOutOfTheImageIsLostWithFiniteValues) {
     const FrameEstimate next = tracker.Track(empty, k, k / 30.0);
     EXPECT_TRUE(FiniteEstimate(next)) << "frame " << k;
     EXPECT_EQ(next.status, TrackStatus::kLost) << "frame " << k;
+    ExpectReasonInWords(next);
   }
 }
 
@@ -537,6 +623,8 @@ TEST(Tracker, ConstantGreyFrameIsLostWithFiniteValues) {
   const FrameEstimate e = tracker.Track(cv::Mat(480, 640, CV_8UC1, cv::Scalar(128)), 3, 0.1);
   // No gradient anywhere: nothing matches the points' intensities.
   EXPECT_EQ(e.status, TrackStatus::kLost) << e.message;
+  EXPECT_EQ(e.lost_reason, LostReason::kHighResidual);
+  ExpectReasonInWords(e);
   EXPECT_TRUE(FiniteEstimate(e));
 }
 
@@ -588,6 +676,54 @@ TEST(Tracker, InitialiseRefusesAFirstFrameWithoutTexture) {
   const std::string message = ErrorOf(
       [&] { tracker.Initialise(cv::Mat(480, 640, CV_8UC1, cv::Scalar(128)), TrueInit(s)); });
   EXPECT_NE(message.find("'upper_arm' has 0 observation points"), std::string::npos) << message;
+}
+
+TEST(TrackerOptions, OutOfRangeOptionsAreNamed) {
+  struct Case {
+    void (*spoil)(TrackerOptions*);
+    const char* why;
+  };
+  const Case cases[] = {
+      {[](TrackerOptions* o) { o->pyramid_levels = 0; }, "pyramid_levels must be in [1, 6], got 0"},
+      {[](TrackerOptions* o) { o->pyramid_levels = 7; }, "pyramid_levels must be in [1, 6], got 7"},
+      {[](TrackerOptions* o) { o->smoothing_sigma = 10.5; },
+       "smoothing_sigma must be in [0, 10] px, got 10.5"},
+      {[](TrackerOptions* o) { o->min_points = 2; }, "min_points must be at least 3, got 2"},
+      {[](TrackerOptions* o) { o->lost_residual_rms = 0; },
+       "lost_residual_rms must be a positive number of grey levels, got 0"},
+      {[](TrackerOptions* o) { o->visibility_depth_tolerance = -0.01; },
+       "visibility_depth_tolerance must be a positive number of metres, got -0.01"},
+      {[](TrackerOptions* o) { o->points.min_gradient = -1; },
+       "points.min_gradient must be >= 0 grey levels per pixel, got -1"},
+      {[](TrackerOptions* o) { o->points.max_points_per_link = 0; },
+       "points.max_points_per_link must be positive, got 0"},
+      {[](TrackerOptions* o) { o->points.cell_size = 0; },
+       "points.cell_size must be at least 1 pixel, got 0"},
+      {[](TrackerOptions* o) { o->points.silhouette_margin = -1; },
+       "points.silhouette_margin must be >= 0 pixels, got -1"},
+      {[](TrackerOptions* o) { o->points.min_view_cosine = 1; },
+       "points.min_view_cosine must be in [0, 1), got 1"},
+      {[](TrackerOptions* o) { o->estimator.max_iterations = 0; },
+       "estimator.max_iterations must be positive, got 0"},
+      {[](TrackerOptions* o) { o->estimator.error_model.shape_sigma = -1; },
+       "estimator.error_model.shape_sigma must be >= 0 m, got -1"},
+  };
+  std::string why = "untouched";
+  EXPECT_TRUE(TrackerOptions{}.IsValid(&why));
+  EXPECT_EQ(why, "");
+  for (const Case& c : cases) {
+    TrackerOptions options;
+    c.spoil(&options);
+    EXPECT_FALSE(options.IsValid()) << c.why;
+    EXPECT_FALSE(options.IsValid(&why)) << c.why;
+    EXPECT_EQ(why, c.why);
+  }
+  // The tracker refuses them in the same words.
+  const Scenario& s = SeedArm();
+  TrackerOptions bad;
+  bad.pyramid_levels = 0;
+  EXPECT_EQ(ErrorOf([&] { Tracker tracker(s.model, s.camera, bad); }),
+            "tracker options: pyramid_levels must be in [1, 6], got 0");
 }
 
 // ---- 5. TrackWriter ---------------------------------------------------------------

@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "mimic/camera.h"
+#include "mimic/image_pyramid.h"
 #include "mimic/observation_points.h"
 
 namespace mimic {
@@ -28,7 +29,8 @@ struct ErrorModelOptions {
   double camera_noise_sigma = 1.0;  // grey levels
   double shape_sigma = 0.0005;      // metres
   bool use_position_error = true;
-  bool IsValid() const { return camera_noise_sigma > 0 && shape_sigma >= 0; }
+  // False, with the offending option named in *WHY, when a value is out of range.
+  bool IsValid(std::string* why = nullptr) const;
 };
 
 double IntensityErrorVariance(const Eigen::Vector2d& gradient,
@@ -45,10 +47,9 @@ struct EstimatorOptions {
   int reweightings = 2;        // extra solves at full resolution with sigma_i recomputed
   double update_tolerance = 1e-7;  // stop re-weighting below this change (rad, m)
   double huber_threshold = 0;  // in sigmas; 0 = the pure Gaussian ML estimate
-  bool IsValid() const {
-    return error_model.IsValid() && max_iterations > 0 && reweightings >= 0 &&
-           update_tolerance >= 0 && huber_threshold >= 0;
-  }
+  // False, with the offending option named in *WHY (error_model's as
+  // "error_model.NAME"), when a value is out of range.
+  bool IsValid(std::string* why = nullptr) const;
 };
 
 // One observation point as the estimator sees it in this frame.
@@ -64,15 +65,41 @@ struct LinkMotion {
   Eigen::Vector3d translation = Eigen::Vector3d::Zero();  // metres
 };
 
+// How Ceres' solve ended (ceres::TerminationType, which this header does not
+// include), or that there was none.
+enum class SolverTermination {
+  kNotSolved,      // refused before solving: too few points, or too few pyramid levels
+  kConvergence,    // a function, gradient or parameter tolerance was reached
+  kNoConvergence,  // max_iterations ran out; the estimate may still be usable
+  kFailure,        // Ceres gave up (numerical failure)
+  kUserSuccess,    // not used: no callbacks are installed
+  kUserFailure,
+};
+const char* SolverTerminationName(SolverTermination termination);  // "convergence", ...
+
 struct EstimateSummary {
-  bool usable = false;      // finite, solved, enough points
-  int iterations = 0;       // Ceres iterations over all levels and re-weightings
-  int points = 0;           // observations used at full resolution
+  // The estimate can be applied: the solve ran, the estimate is finite, at
+  // least as many points as parameters stayed inside the image, and the
+  // covariance is finite (it is left zero when J^T J is not positive
+  // definite). `termination` does not enter it.
+  bool usable = false;
+  SolverTermination termination = SolverTermination::kNotSolved;  // of the last solve
+  int iterations = 0;    // Ceres iterations over all levels and re-weightings
+  int points_given = 0;  // observations passed in
+  // Of them, those inside the image (less a 2 px border) at the solution, the
+  // ones the residual and the covariance are over (told apart by a non-zero
+  // residual or Jacobian row); -1 when there was no finite solution to look at.
+  int points_in_image = -1;
   double residual_rms = 0;  // RMS of FD_i at the solution, grey levels
   // Covariance of (rotation, translation) at the solution, (J^T J)^-1 of the
   // weighted residuals; the translation block is zero when it was not estimated.
   Eigen::Matrix<double, 6, 6> covariance = Eigen::Matrix<double, 6, 6>::Zero();
-  std::string message;
+  std::string message;  // why it is not usable
+
+  // The points the estimate rests on, as the tracker counts them (stats.csv's
+  // points, TrackerOptions::min_points): those inside the image at the
+  // solution; without one, every point given.
+  int PointsUsed() const { return points_in_image >= 0 ? points_in_image : points_given; }
 };
 
 // Estimates the motion of one link about `center`; only the rotation when

@@ -3,47 +3,21 @@
 // (Sobel), at every level of an image pyramid. Only points with a high
 // gradient are kept, only where the surface is visible in the first frame,
 // and not on a silhouette, whose pixels mix the body with the background.
+// The same visibility test (IsVisible) decides, every frame of step 4, which
+// points the tracker compares.
 #pragma once
 
 #include <Eigen/Core>
 #include <opencv2/core.hpp>
+#include <string>
 #include <vector>
 
 #include "mimic/camera.h"
+#include "mimic/image_pyramid.h"
 #include "mimic/model.h"
+#include "mimic/render.h"
 
 namespace mimic {
-
-// A grey image at several resolutions, each with its camera. Level 0 is
-// the image; level l+1 is cv::pyrDown of level l (so a level-(l+1) pixel
-// centre x is the level-l position 2x). Intensities are float grey levels;
-// gradients are Sobel / 8, in grey levels per pixel of their level.
-class ImagePyramid {
- public:
-  ImagePyramid() = default;
-  // Gradients are only computed when asked for: the tracker needs them on
-  // the first frame (the points' g_i), not on the frames it compares.
-  // `smoothing_sigma` (pixels, 0 = none) blurs level 0 first: it removes
-  // the aliasing that makes a fine texture look different at every sub-pixel
-  // position, which the frame difference would otherwise read as motion.
-  ImagePyramid(const cv::Mat& grey, const Camera& camera, int levels, bool with_gradients = true,
-               double smoothing_sigma = 0);
-
-  int levels() const { return static_cast<int>(images_.size()); }
-  const cv::Mat& image(int level) const { return images_[level]; }
-  const cv::Mat& gradient_x(int level) const { return gradient_x_[level]; }
-  const cv::Mat& gradient_y(int level) const { return gradient_y_[level]; }
-  const Camera& camera(int level) const { return cameras_[level]; }
-
- private:
-  std::vector<cv::Mat> images_;  // CV_32F
-  std::vector<cv::Mat> gradient_x_, gradient_y_;
-  std::vector<Camera> cameras_;
-};
-
-// Bilinear sample of a CV_32F image at a pixel position (OpenCV centres),
-// clamped at the border.
-float SampleBilinear(const cv::Mat& image, const Eigen::Vector2d& pixel);
 
 struct ObservationPoint {
   int link = 0;
@@ -61,15 +35,63 @@ struct ObservationOptions {
   int cell_size = 2;              // pixels
   int silhouette_margin = 2;      // pixels kept away from any link's outline
   double min_view_cosine = 0.25;  // surface must face the camera at least this much
-  bool IsValid() const {
-    return min_gradient >= 0 && max_points_per_link > 0 && cell_size >= 1 &&
-           silhouette_margin >= 0 && min_view_cosine >= 0 && min_view_cosine < 1;
-  }
+  // False, with the offending option named in *WHY, when a value is out of range.
+  bool IsValid(std::string* why = nullptr) const;
 };
 
-// Selects the points on the first frame (the pose the initialisation found).
+// Selects the points on the first frame (the pose the initialisation found):
+// per cell, the strongest gradient among the pixels whose whole
+// (2 margin + 1)^2 square shows the link, if IsVisible there.
 std::vector<ObservationPoint> SelectObservationPoints(const Model& model, const ModelPose& pose,
                                                       const ImagePyramid& first,
                                                       const ObservationOptions& options);
+
+// ---- Visibility: the seed's "visible surface, not on a silhouette" ----------
+
+// The model rendered at one pose (Renderer::RenderDepth): what IsVisible reads.
+struct VisibilityView {
+  cv::Mat depth;    // CV_32F, camera z of the surface at the pixel centre, metres
+  cv::Mat link_id;  // CV_32S, the link seen there; -1 = background
+};
+
+// One decision for point selection (first frame, at the pose the points are
+// taken from) and for the tracker (every frame, at the predicted pose). Where
+// the two must differ it is a parameter here, never a second test. Selection
+// also looks only where the whole (2 margin + 1)^2 square shows the link (one
+// erosion of the image, which picks each cell's strongest interior pixel);
+// that implies this test's four pixels, so every point passes it where it
+// was selected. Asking the same square every frame, or only the four pixels
+// at selection, would change which points are used.
+struct VisibilityTest {
+  int silhouette_margin = 2;      // ObservationOptions::silhouette_margin
+  double min_view_cosine = 0.25;  // ObservationOptions::min_view_cosine
+  // Metres between the point and the rendered surface. Selection takes its
+  // points from the rendered depth, so it passes any tolerance; the tracker
+  // needs one (TrackerOptions::visibility_depth_tolerance): the model's
+  // surface is a mesh and the prediction is not the pose, yet a point behind
+  // another link must still be left out.
+  double depth_tolerance = 0.01;
+  // Whether the image's edge counts as an outline. The tracker: yes, so that
+  // every pixel it reads is in the image and no point is compared within the
+  // margin of the edge. Selection: no (its eroded mask counts pixels beyond
+  // the edge as the link's, as cv::erode does), so a link cut by the image
+  // edge keeps points there, which the tracker compares once they move in.
+  bool image_edge_is_outline = true;
+};
+
+// Whether an observation point of `link` at `point` with outward unit
+// `normal` (both camera coordinates) is visible in `view`, seen at pixel
+// (u, v): the pixel shows `link` at the point's depth (within the
+// tolerance), so do the four pixels `silhouette_margin` away along its row
+// and column (not near an outline, whose pixels mix the link with what is
+// behind it), and the surface faces the camera (-n . p / |p| at least
+// min_view_cosine). (u, v) must be in the image.
+bool IsVisibleAt(const VisibilityView& view, int u, int v, int link, const Eigen::Vector3d& point,
+                 const Eigen::Vector3d& normal, const VisibilityTest& test);
+// The same at the pixel the point projects to (rounded); false behind the
+// camera or outside the image (by the margin, when its edge is an outline).
+bool IsVisible(const VisibilityView& view, const Camera& camera, int link,
+               const Eigen::Vector3d& point, const Eigen::Vector3d& normal,
+               const VisibilityTest& test);
 
 }  // namespace mimic

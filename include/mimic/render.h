@@ -26,6 +26,11 @@ struct RenderOptions {
   bool IsValid(std::string* why = nullptr) const;
 };
 
+// How the views that decide visibility are rendered (initial texture, point
+// selection, tracking, overlays): one sample at each pixel centre (the tests
+// read single pixels), near plane 1 cm.
+inline constexpr RenderOptions kVisibilityRendering{1, 0.01};
+
 // How a link looks: a texture addressed by the mesh's UVs (u wraps around,
 // v is clamped), or a uniform colour when the texture is empty or the mesh
 // has no UVs.

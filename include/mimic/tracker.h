@@ -2,7 +2,9 @@
 // the image pyramid, predict every link's pose, decide which observation
 // points are visible, then estimate the root's six motion parameters and,
 // for each child in tree order, its translation from the spherical joint on
-// the moved parent and its three rotation angles; move everything.
+// the moved parent and its three rotation angles; move everything, carrying
+// each estimate's covariance to the next frame; check the result and record
+// it.
 #pragma once
 
 #include <Eigen/Core>
@@ -12,6 +14,7 @@
 #include <vector>
 
 #include "mimic/camera.h"
+#include "mimic/image_pyramid.h"
 #include "mimic/initialize.h"
 #include "mimic/ml_estimator.h"
 #include "mimic/model.h"
@@ -29,17 +32,33 @@ struct TrackerOptions {
   int min_points = 20;            // per link; fewer and the frame is lost
   double lost_residual_rms = 30;  // grey levels; a larger RMS frame difference is lost
   double visibility_depth_tolerance = 0.01;  // metres between a point and the rendered surface
+  // False, with the offending option named in *WHY ("pyramid_levels must be
+  // in [1, 6], got 0"; those of `points` and `estimator` as "points.NAME",
+  // "estimator.NAME"), when a value is out of range.
   bool IsValid(std::string* why = nullptr) const;
 };
 
 enum class TrackStatus { kOk, kLost, kSkipped };
 const char* TrackStatusName(TrackStatus status);  // "ok", "lost", "skipped"
 
+// Why a frame was lost. The first link (in tree order) with a reason gives
+// it, then the first joint; a pose that is not finite overrides them all.
+// FrameEstimate::message says it in words, with the link or joint.
+enum class LostReason {
+  kNone,
+  kTooFewPoints,  // "LINK: N observation points": fewer than min_points used
+  kNotUsable,     // "LINK: " + the estimator's message (EstimateSummary::usable)
+  kHighResidual,  // "LINK: residual R": RMS frame difference above lost_residual_rms
+  kJointOutside,  // "joint 'NAME' left the image" (or went behind the camera)
+  kNotFinite,     // "the estimate is not finite"
+};
+
 struct FrameEstimate {
   int frame = 0;
   double timestamp = 0;
   TrackStatus status = TrackStatus::kOk;
-  std::string message;  // why it was lost or skipped
+  LostReason lost_reason = LostReason::kNone;  // when status is kLost
+  std::string message;  // why it was lost (lost_reason in words) or skipped: stats.csv's message
   ModelPose pose;
   // Per link, the seed's motion parameters from the previous frame: rotation
   // (rotation vector) about the link's joint as it was, then the joint's
@@ -59,6 +78,20 @@ struct FrameEstimate {
   double latency_ms = NAN;
   int dropped_before = 0;
 };
+
+// The visibility test the tracker applies every frame at the predicted pose.
+VisibilityTest TrackingVisibility(const TrackerOptions& options);
+
+// Step 4 for one link: its observation points that are visible in `view`
+// (the model rendered at the predicted pose, which puts the link at
+// `seen_from`), as the estimator sees them from `start`, the pose the
+// estimate starts at (a child's joint has moved with its parent). With
+// `covariance`, of the link's last estimate of (rotation, translation) about
+// its joint, each point's Sigma_P is that carried to the point; without, zero.
+std::vector<PointObservation> VisibleObservations(
+    const std::vector<ObservationPoint>& points, int link, const VisibilityView& view,
+    const Camera& camera, const VisibilityTest& test, const Rigid3d& seen_from,
+    const Rigid3d& start, const Eigen::Matrix<double, 6, 6>* covariance = nullptr);
 
 class Tracker {
  public:
@@ -82,7 +115,23 @@ class Tracker {
   const ModelTexture& texture() const { return texture_; }
 
  private:
-  FrameEstimate Record(int frame, double timestamp, const ModelPose& previous) const;
+  // Track's steps, in the order it takes them; TIMER_MS is the time column
+  // (FrameEstimate::ms_*) a step is charged to.
+  ImagePyramid BuildPyramid(const cv::Mat& grey, double* timer_ms) const;
+  ModelPose Predict(int frame) const;
+  void RenderVisibility(const ModelPose& predicted, double* timer_ms);
+  Rigid3d StartOnParent(int link, const ModelPose& predicted) const;
+  std::vector<PointObservation> GatherVisible(int link, const ModelPose& predicted,
+                                              const Rigid3d& start, double* timer_ms) const;
+  EstimateSummary Estimate(int link, const ImagePyramid& pyramid,
+                           const std::vector<PointObservation>& observations, const Rigid3d& start,
+                           LinkMotion* motion, double* timer_ms) const;
+  Rigid3d Apply(int link, const LinkMotion& motion, const EstimateSummary& summary,
+                const Rigid3d& start);
+  void Check(const std::vector<EstimateSummary>& summaries, FrameEstimate* e) const;
+  void Record(int frame, double timestamp, const ModelPose& previous,
+              const std::vector<EstimateSummary>& summaries, FrameEstimate* e) const;
+  void KeepForPrediction(const FrameEstimate& record);
 
   Model model_;
   Camera camera_;
@@ -95,9 +144,8 @@ class Tracker {
   int last_frame_ = 0, last_step_ = 1;
   std::vector<Eigen::Matrix<double, 6, 6>> covariance_;  // per link, of its last estimate
   std::vector<ObservationPoint> points_;
-  std::vector<std::vector<int>> points_of_link_;
   ModelTexture texture_;
-  cv::Mat depth_, link_id_;  // visibility buffers, reused so frames do not fault in new pages
+  VisibilityView view_;  // reused, so that frames do not fault in new pages
 };
 
 }  // namespace mimic

@@ -4,6 +4,7 @@
 // command line, prints, shows the preview window and chooses the exit code.
 #include "calibrate_app.h"
 
+#include <CLI/CLI.hpp>
 #include <algorithm>
 #include <atomic>
 #include <cctype>
@@ -15,12 +16,10 @@
 #include <exception>
 #include <filesystem>
 #include <memory>
-#include <string>
-#include <vector>
-
-#include <CLI/CLI.hpp>
 #include <opencv2/core.hpp>
 #include <opencv2/highgui.hpp>
+#include <string>
+#include <vector>
 
 #include "mimic/calibration.h"
 #include "mimic/data_files.h"
@@ -336,8 +335,8 @@ int RunCalibrate(int argc, char** argv, const CalibrateHooks& given_hooks) {
         const char* state = "hold still somewhere new, or space";
         if (corners.empty()) state = "no board in sight";
         if (MonotonicNow() - taken_at < 1) state = "taken";
-        text = std::to_string(views.size()) + " of " + std::to_string(args.views) + " views: " +
-               state + "  (q: finish)";
+        text = std::to_string(views.size()) + " of " + std::to_string(args.views) +
+               " views: " + state + "  (q: finish)";
       } else {
         text = frame.name + (corners.empty() ? ": no board" : ": board found") + "  (q: finish)";
       }

@@ -26,7 +26,8 @@ namespace {
 
 constexpr char kUsage[] =
     "usage: mimic-robot [--robot URDF] (--listen udp://HOST:PORT | --csv robot_joints.csv)\n"
-    "                   [-o VIDEO_OR_FOLDER/] [--show] [--size WxH] [--timeout S] [--max-frames N]\n"
+    "                   [-o VIDEO_OR_FOLDER/] [--show] [--size WxH] [--timeout S]\n"
+    "                   [--max-frames N]\n"
     "  --robot URDF      the robot: a URDF file, or a bundled one by name, r2 (Robonaut 2,\n"
     "                    the default) or mini_arm\n"
     "  --listen URL      receive mimic-track --send commands (HOST defaults to 127.0.0.1)\n"
@@ -110,15 +111,17 @@ int main(int argc, char** argv) {
     } else if (arg == "--show") {
       show = true;
     } else if (arg == "--size") {
-      if (!text(&value) || std::sscanf(value.c_str(), "%dx%d", &width, &height) != 2 || width < 64 ||
-          height < 64 || width > 4096 || height > 4096) {
+      if (!text(&value) || std::sscanf(value.c_str(), "%dx%d", &width, &height) != 2 ||
+          width < 64 || height < 64 || width > 4096 || height > 4096) {
         return UsageError("--size needs WxH, each in [64, 4096]");
       }
     } else if (arg == "--timeout") {
-      if (!text(&value) || !(std::atof(value.c_str()) > 0)) return UsageError("--timeout needs seconds > 0");
+      if (!text(&value) || !(std::atof(value.c_str()) > 0))
+        return UsageError("--timeout needs seconds > 0");
       timeout = std::atof(value.c_str());
     } else if (arg == "--max-frames") {
-      if (!text(&value) || std::atoi(value.c_str()) < 1) return UsageError("--max-frames needs N >= 1");
+      if (!text(&value) || std::atoi(value.c_str()) < 1)
+        return UsageError("--max-frames needs N >= 1");
       max_frames = std::atoi(value.c_str());
     } else {
       return UsageError("unknown argument " + arg);

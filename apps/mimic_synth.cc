@@ -108,9 +108,9 @@ int main(int argc, char** argv) {
           mimic::GenerateSequence(scenario, output_dir, &g_interrupted);
       displacement = report.displacement;
       if (!quiet) {
-        std::printf("mimic-synth: %s: %d frames of %dx%d in %.1f s -> %s\n",
-                    scenario.name.c_str(), report.frames, scenario.camera.width,
-                    scenario.camera.height, report.seconds, report.output_dir.c_str());
+        std::printf("mimic-synth: %s: %d frames of %dx%d in %.1f s -> %s\n", scenario.name.c_str(),
+                    report.frames, scenario.camera.width, scenario.camera.height, report.seconds,
+                    report.output_dir.c_str());
       }
     }
     if (!quiet || stats_only) {

@@ -15,11 +15,10 @@
 #include <exception>
 #include <filesystem>
 #include <memory>
-#include <string>
-
 #include <opencv2/core.hpp>
 #include <opencv2/highgui.hpp>
 #include <opencv2/imgproc.hpp>
+#include <string>
 
 #include "mimic/click_init.h"
 #include "mimic/command_stream.h"
@@ -63,7 +62,8 @@ constexpr char kUsage[] =
     "  --list-cameras    list the V4L2 cameras with their formats, sizes and rates\n"
     "  --levels N        image pyramid levels (default 2; 1 = no coarse-to-fine)\n"
     "  --no-prediction   start every frame from the last pose instead of predicting motion\n"
-    "  --smoothing S     Gaussian blur of every frame before comparing, pixels (default 0.7; 0 = off)\n"
+    "  --smoothing S     Gaussian blur of every frame before comparing, pixels\n"
+    "                    (default 0.7; 0 = off)\n"
     "  --points N        observation points per link at most (default 2000)\n"
     "  --min-gradient G  smallest intensity gradient of a point, grey levels/px (default 5)\n"
     "  --noise-sigma S   camera noise for the error model, grey levels (default 1)\n"
@@ -120,9 +120,9 @@ struct Arguments {
   std::string source, output, camera, model, init, overlay, robot, send;
   int max_frames = -1;
   bool quiet = false, list_cameras = false, init_click = false, show = false;
-  bool live = false;  // SOURCE is a camera
+  bool live = false;            // SOURCE is a camera
   bool camera_options = false;  // --size, --fps or --camera-timeout given
-  int width = 0, height = 0;  // camera size asked for; 0: the calibration's
+  int width = 0, height = 0;    // camera size asked for; 0: the calibration's
   double fps = 30, camera_timeout = 2;
   TrackerOptions options;
 };
@@ -181,18 +181,22 @@ int Parse(int argc, char** argv, const TrackHooks& hooks, Arguments* a) {
     } else if (arg == "--overlay") {
       if (!text(&a->overlay)) return UsageError("--overlay needs a path");
     } else if (arg == "--max-frames") {
-      if (!number(&v) || v < 1 || v != std::floor(v)) return UsageError("--max-frames needs a positive integer");
+      if (!number(&v) || v < 1 || v != std::floor(v))
+        return UsageError("--max-frames needs a positive integer");
       a->max_frames = static_cast<int>(v);
     } else if (arg == "--levels") {
-      if (!number(&v) || v < 1 || v > 6 || v != std::floor(v)) return UsageError("--levels needs an integer in [1, 6]");
+      if (!number(&v) || v < 1 || v > 6 || v != std::floor(v))
+        return UsageError("--levels needs an integer in [1, 6]");
       a->options.pyramid_levels = static_cast<int>(v);
     } else if (arg == "--smoothing") {
-      if (!number(&v) || v < 0 || v > 10) return UsageError("--smoothing needs a number in [0, 10]");
+      if (!number(&v) || v < 0 || v > 10)
+        return UsageError("--smoothing needs a number in [0, 10]");
       a->options.smoothing_sigma = v;
     } else if (arg == "--no-prediction") {
       a->options.predict_motion = false;
     } else if (arg == "--points") {
-      if (!number(&v) || v < 10 || v != std::floor(v)) return UsageError("--points needs an integer >= 10");
+      if (!number(&v) || v < 10 || v != std::floor(v))
+        return UsageError("--points needs an integer >= 10");
       a->options.points.max_points_per_link = static_cast<int>(v);
     } else if (arg == "--min-gradient") {
       if (!number(&v) || v < 0) return UsageError("--min-gradient needs a number >= 0");
@@ -270,8 +274,7 @@ extern "C" void OnMouse(int event, int x, int y, int, void* data) {
 // The first frame's joints, clicked; the model drawn at the clicked pose once
 // they are all placed, so that a wrong click shows before tracking starts.
 // Returns false when the user cancelled.
-bool ClickJoints(const cv::Mat& image, const Model& model, const Camera& camera,
-                 InitData* init) {
+bool ClickJoints(const cv::Mat& image, const Model& model, const Camera& camera, InitData* init) {
   JointClicker clicker(InitJointNames(model));
   ClickState state{&clicker};
   // The pose the clicks give; false with why when they give none (two joints
@@ -354,7 +357,8 @@ void Progress(int done, int total, double seconds, const FrameEstimate& e) {
 }
 
 void LiveProgress(const FrameEstimate& e, double fps, int64_t dropped_total) {
-  std::fprintf(stderr, "\rframe %d, %.1f fps, latency %.0f ms, %d dropped before it (%lld in all), %s   ",
+  std::fprintf(stderr,
+               "\rframe %d, %.1f fps, latency %.0f ms, %d dropped before it (%lld in all), %s   ",
                e.frame, fps, e.latency_ms, e.dropped_before, static_cast<long long>(dropped_total),
                TrackStatusName(e.status));
   std::fflush(stderr);
@@ -364,7 +368,8 @@ void LiveProgress(const FrameEstimate& e, double fps, int64_t dropped_total) {
 // scaled (pixel centres at integer coordinates), distortion unchanged (it acts
 // on normalised coordinates).
 bool ScaleCalibration(int width, int height, Camera* camera) {
-  if (static_cast<int64_t>(width) * camera->height != static_cast<int64_t>(height) * camera->width) {
+  if (static_cast<int64_t>(width) * camera->height !=
+      static_cast<int64_t>(height) * camera->width) {
     return false;
   }
   const double s = static_cast<double>(width) / camera->width;
@@ -402,9 +407,9 @@ std::unique_ptr<FrameSource> OpenSource(const Arguments& args, const TrackHooks&
                   ", another aspect ratio (ask for a size with --size, or calibrate at this one)");
     }
     if (!args.quiet) {
-      std::fprintf(stderr, "mimic-track: %s is calibrated for %dx%d: scaled to the camera's %dx%d\n",
-                   args.camera.c_str(), calibrated_width, calibrated_height, camera->width,
-                   camera->height);
+      std::fprintf(
+          stderr, "mimic-track: %s is calibrated for %dx%d: scaled to the camera's %dx%d\n",
+          args.camera.c_str(), calibrated_width, calibrated_height, camera->width, camera->height);
     }
   }
   *v4l2 = device.get();
@@ -419,7 +424,8 @@ int ListCamerasCommand(const TrackHooks& hooks) {
     std::fprintf(stderr, "mimic-track: no cameras found (no /dev/video* device)\n");
     return 1;
   }
-  for (const std::string& line : ListCameras(*hooks.device, paths)) std::printf("%s\n", line.c_str());
+  for (const std::string& line : ListCameras(*hooks.device, paths))
+    std::printf("%s\n", line.c_str());
   return 0;
 }
 
@@ -469,7 +475,8 @@ int RunTrack(int argc, char** argv, const TrackHooks& given_hooks) {
     if (!args.init.empty()) init = LoadInit(args.init);
     const Model model = ScaleModel(LoadModel(args.model), init.dimensions);
     source = OpenSource(args, hooks, &camera, &live, &v4l2);
-    if (live && !args.quiet) std::fprintf(stderr, "mimic-track: %s\n", source->Description().c_str());
+    if (live && !args.quiet)
+      std::fprintf(stderr, "mimic-track: %s\n", source->Description().c_str());
 
     // The first frame: a camera's first frames may be corrupt (MJPEG), so it
     // gets a few tries; a file's first frame must be readable.
@@ -513,7 +520,8 @@ int RunTrack(int argc, char** argv, const TrackHooks& given_hooks) {
     std::unique_ptr<CommandSender> sender;
     if (!args.robot.empty()) {
       robot = std::make_unique<Robot>(LoadRobot(args.robot, /*load_meshes=*/false));
-      teleoperator = std::make_unique<Teleoperator>(*robot, ArmOf(*robot, args.robot), tracker.model());
+      teleoperator =
+          std::make_unique<Teleoperator>(*robot, ArmOf(*robot, args.robot), tracker.model());
     }
     if (!args.send.empty()) sender = std::make_unique<CommandSender>(args.send);
     if (args.init_click && !ClickJoints(Shown(frame), tracker.model(), camera, &init)) {
@@ -543,9 +551,9 @@ int RunTrack(int argc, char** argv, const TrackHooks& given_hooks) {
       if (e.status == TrackStatus::kSkipped) ++skipped;
       const cv::Mat& image = Shown(from);
       if ((overlay || args.show) && !image.empty()) {
-        const cv::Mat drawn = DrawOverlay(image, tracker.model(), camera, e.pose,
-                                          "frame " + std::to_string(e.frame) + " " +
-                                              TrackStatusName(e.status));
+        const cv::Mat drawn =
+            DrawOverlay(image, tracker.model(), camera, e.pose,
+                        "frame " + std::to_string(e.frame) + " " + TrackStatusName(e.status));
         if (overlay) overlay->Write(drawn);
         if (args.show) {
           cv::imshow(kWindow, drawn);

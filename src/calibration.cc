@@ -99,8 +99,8 @@ CalibrationResult Calibrate(const std::vector<CalibrationView>& views, const Che
                             int min_views) {
   const int count = static_cast<int>(views.size());
   if (count < min_views) {
-    throw Error((count == 0 ? std::string("no view") : "only " + std::to_string(count) + " view" +
-                                                           (count == 1 ? "" : "s")) +
+    throw Error((count == 0 ? std::string("no view")
+                            : "only " + std::to_string(count) + " view" + (count == 1 ? "" : "s")) +
                 " of the " + BoardText(board) + " board, at least " + std::to_string(min_views) +
                 " needed (--min-views)");
   }
@@ -211,8 +211,8 @@ double BoardDisplacement(const std::vector<cv::Point2f>& a, const std::vector<cv
     double sum = 0;
     for (int r = 0; r < rows; ++r) {
       for (int c = 0; c < columns; ++c) {
-        sum += cv::norm(a[static_cast<size_t>(r * columns + c)] -
-                        b[static_cast<size_t>(order(r, c))]);
+        sum +=
+            cv::norm(a[static_cast<size_t>(r * columns + c)] - b[static_cast<size_t>(order(r, c))]);
       }
     }
     best = std::min(best, sum / static_cast<double>(a.size()));
@@ -279,10 +279,9 @@ CaptureResult CaptureViews(FrameSource& source, const Chessboard& board,
         take = true;
       } else if (options.automatic && !previous.empty()) {
         // Held still (no motion blur) and somewhere new.
-        const double min_move =
-            options.min_move_px > 0
-                ? options.min_move_px
-                : 0.05 * std::hypot(frame.grey.cols, frame.grey.rows);
+        const double min_move = options.min_move_px > 0
+                                    ? options.min_move_px
+                                    : 0.05 * std::hypot(frame.grey.cols, frame.grey.rows);
         take = automatic = BoardDisplacement(corners, previous, board) < options.max_still_px &&
                            BoardMoved(corners, result.views, board, min_move);
       }

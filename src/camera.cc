@@ -186,7 +186,7 @@ Camera LoadCamera(const std::string& path) {
 
 void SaveCamera(const Camera& camera, const std::string& path, const CalibrationRecord* record) {
   MIMIC_CHECK(camera.distortion_count == 0 || camera.distortion_count == 4 ||
-         camera.distortion_count == 5 || camera.distortion_count == 8);
+              camera.distortion_count == 5 || camera.distortion_count == 8);
   yaml::Writer writer(path);
   cv::FileStorage& fs = writer.fs();
   // The record's fields in the places OpenCV's calibration sample puts them.
@@ -217,7 +217,8 @@ void SaveCamera(const Camera& camera, const std::string& path, const Calibration
       fs << "per_view_reprojection_errors" << cv::Mat(record->per_view_reprojection_errors, true);
     }
     if (!record->views.empty()) {
-      fs << "views" << "[";
+      fs << "views"
+         << "[";
       for (const std::string& view : record->views) fs << view;
       fs << "]";
     }

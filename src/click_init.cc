@@ -25,8 +25,9 @@ std::vector<std::string> InitJointNames(const Model& model) {
   std::function<void(int)> visit = [&](int l) {
     const Link& link = model.links[l];
     const std::vector<int> children = model.Children(l);
-    const std::string target =
-        !link.end_joint.empty() ? link.end_joint : children.empty() ? "" : model.links[children[0]].joint;
+    const std::string target = !link.end_joint.empty() ? link.end_joint
+                               : children.empty()      ? ""
+                                                       : model.links[children[0]].joint;
     if (!target.empty() && seen.insert(target).second) names.push_back(target);
     for (int child : children) visit(child);
   };
@@ -34,7 +35,8 @@ std::vector<std::string> InitJointNames(const Model& model) {
   return names;
 }
 
-JointClicker::JointClicker(std::vector<std::string> joint_names) : joint_names_(std::move(joint_names)) {
+JointClicker::JointClicker(std::vector<std::string> joint_names)
+    : joint_names_(std::move(joint_names)) {
   if (joint_names_.empty()) throw Error("click initialisation: no joints to click");
 }
 
@@ -63,8 +65,7 @@ JointClicker::Action JointClicker::Key(int key) {
   switch (key & 0xff) {
     case 10:
     case 13:
-    case ' ':
-      return Complete() ? Action::kConfirmed : Action::kNone;
+    case ' ': return Complete() ? Action::kConfirmed : Action::kNone;
     case 'r':
     case 'R':
       if (pixels_.empty()) return Action::kNone;
@@ -78,10 +79,8 @@ JointClicker::Action JointClicker::Key(int key) {
       return Action::kUndone;
     case 27:
     case 'q':
-    case 'Q':
-      return Action::kCancelled;
-    default:
-      return Action::kNone;
+    case 'Q': return Action::kCancelled;
+    default: return Action::kNone;
   }
 }
 
@@ -89,8 +88,10 @@ namespace {
 
 // Text readable on any background: a black outline under white.
 void PutText(cv::Mat& image, const std::string& text, cv::Point at, double scale) {
-  cv::putText(image, text, at, cv::FONT_HERSHEY_SIMPLEX, scale, cv::Scalar(0, 0, 0), 3, cv::LINE_AA);
-  cv::putText(image, text, at, cv::FONT_HERSHEY_SIMPLEX, scale, cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
+  cv::putText(image, text, at, cv::FONT_HERSHEY_SIMPLEX, scale, cv::Scalar(0, 0, 0), 3,
+              cv::LINE_AA);
+  cv::putText(image, text, at, cv::FONT_HERSHEY_SIMPLEX, scale, cv::Scalar(255, 255, 255), 1,
+              cv::LINE_AA);
 }
 
 }  // namespace
@@ -109,7 +110,8 @@ cv::Mat JointClicker::Draw(const cv::Mat& frame) const {
     return cv::Point(int(std::lround(p.x())), int(std::lround(p.y())));
   };
   for (size_t i = 1; i < pixels_.size(); ++i) {
-    cv::line(out, point(pixels_[i - 1]), point(pixels_[i]), cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
+    cv::line(out, point(pixels_[i - 1]), point(pixels_[i]), cv::Scalar(255, 255, 255), 1,
+             cv::LINE_AA);
   }
   for (size_t i = 0; i < pixels_.size(); ++i) {
     const cv::Point p = point(pixels_[i]);

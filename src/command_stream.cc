@@ -244,8 +244,7 @@ class Parser {
           AppendUtf8(code, value);
           break;
         }
-        default:
-          return Fail(std::string("bad escape \\") + e);
+        default: return Fail(std::string("bad escape \\") + e);
       }
     }
   }
@@ -279,9 +278,8 @@ class Parser {
   static bool IsDigit(char c) { return c >= '0' && c <= '9'; }
   char Peek() const { return pos_ < text_.size() ? text_[pos_] : '\0'; }
   void SkipSpace() {
-    while (pos_ < text_.size() &&
-           (text_[pos_] == ' ' || text_[pos_] == '\t' || text_[pos_] == '\n' ||
-            text_[pos_] == '\r')) {
+    while (pos_ < text_.size() && (text_[pos_] == ' ' || text_[pos_] == '\t' ||
+                                   text_[pos_] == '\n' || text_[pos_] == '\r')) {
       ++pos_;
     }
   }
@@ -358,8 +356,7 @@ int MakeSocket(const std::string& url) {
 }
 
 double WallClock() {
-  return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch())
-      .count();
+  return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
 }
 
 }  // namespace
@@ -410,9 +407,8 @@ CommandSender::~CommandSender() {
   if (fd_ >= 0) close(fd_);
 }
 
-RobotCommand CommandSender::Send(uint64_t sequence, double capture_time,
-                                 const std::string& status, const Posture& posture,
-                                 const std::string& reason) {
+RobotCommand CommandSender::Send(uint64_t sequence, double capture_time, const std::string& status,
+                                 const Posture& posture, const std::string& reason) {
   if (!std::isfinite(capture_time)) {
     throw Error(url_ + ": command " + std::to_string(sequence) + ": capture_time is not finite");
   }
@@ -441,9 +437,9 @@ RobotCommand CommandSender::Send(uint64_t sequence, double capture_time,
     command.held = true;
     command.joints = good_joints_;  // empty before the first good command
     if (!reason.empty()) why += " (" + reason + ")";
-    command.message = why + (have_good_ ? ": holding the joints of command " +
-                                              std::to_string(good_sequence_)
-                                        : ": no good command yet, no joints");
+    command.message =
+        why + (have_good_ ? ": holding the joints of command " + std::to_string(good_sequence_)
+                          : ": no good command yet, no joints");
   }
 
   command.send_time = WallClock();

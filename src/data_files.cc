@@ -63,15 +63,9 @@ std::string ResolveDataFile(DataKind kind, const std::string& name_or_path) {
       file = fs::path(data) / "robots" / name_or_path / (name_or_path + ".urdf.xml");
       if (!IsFile(file)) file = fs::path(data) / "robots" / (name_or_path + ".urdf");
       break;
-    case DataKind::kModel:
-      file = fs::path(data) / "models" / (name_or_path + ".yaml");
-      break;
-    case DataKind::kCamera:
-      file = fs::path(data) / "cameras" / (name_or_path + ".yaml");
-      break;
-    case DataKind::kScenario:
-      file = fs::path(data) / "scenarios" / (name_or_path + ".yaml");
-      break;
+    case DataKind::kModel: file = fs::path(data) / "models" / (name_or_path + ".yaml"); break;
+    case DataKind::kCamera: file = fs::path(data) / "cameras" / (name_or_path + ".yaml"); break;
+    case DataKind::kScenario: file = fs::path(data) / "scenarios" / (name_or_path + ".yaml"); break;
   }
   return IsFile(file) ? file.string() : name_or_path;
 }

@@ -1,8 +1,8 @@
 #include "mimic/frame_source.h"
 
 #include <algorithm>
-#include <chrono>
 #include <cctype>
+#include <chrono>
 #include <climits>
 #include <cmath>
 #include <filesystem>

@@ -41,13 +41,18 @@ InitData LoadInit(const std::string& path) {
 void SaveInit(const InitData& init, const std::string& path) {
   yaml::Writer writer(path);
   cv::FileStorage& fs = writer.fs();
-  fs << "joints" << "[";
+  fs << "joints"
+     << "[";
   for (const auto& [name, uv] : init.joint_pixels) {
-    fs << "{" << "name" << name << "u" << uv.x() << "v" << uv.y() << "}";
+    fs << "{"
+       << "name" << name << "u" << uv.x() << "v" << uv.y() << "}";
   }
-  fs << "]" << "links" << "[";
+  fs << "]"
+     << "links"
+     << "[";
   for (const auto& [name, d] : init.dimensions) {
-    fs << "{" << "name" << name << "length" << d.length;
+    fs << "{"
+       << "name" << name << "length" << d.length;
     if (d.radius_proximal > 0) fs << "radius_proximal" << d.radius_proximal;
     if (d.radius_distal > 0) fs << "radius_distal" << d.radius_distal;
     fs << "}";
@@ -85,12 +90,14 @@ Articulation InitialArticulation(const Model& model, const Camera& camera, const
     if (it == init.joint_pixels.end()) {
       throw Error(init.source_path + ": joints: no image position for '" + joint + "'");
     }
-    if (!AllFinite(it->second)) throw Error(init.source_path + ": joints: " + joint + ": not finite");
+    if (!AllFinite(it->second))
+      throw Error(init.source_path + ": joints: " + joint + ": not finite");
     return it->second;
   };
   const std::string root_target = TargetJoint(model, 0, init);
   if (root_target.empty()) {
-    throw Error(init.source_path + ": joints: the root link '" + root.name + "' needs the image position of '" +
+    throw Error(init.source_path + ": joints: the root link '" + root.name +
+                "' needs the image position of '" +
                 (root.end_joint.empty() ? std::string("its child's joint") : root.end_joint) + "'");
   }
   const Eigen::Vector2d n0 = camera.Undistort(pixel_of(root.joint));
@@ -135,9 +142,10 @@ Articulation InitialArticulation(const Model& model, const Camera& camera, const
     const ModelPose partial = ForwardKinematics(model, a);
     const Rigid3d& cam_from_link = partial.cam_from_link[l];
     const Eigen::Vector3d joint = cam_from_link.translation;
-    const double length = target == link.end_joint
-                              ? link.length
-                              : model.links[model.Children(static_cast<int>(l))[0]].joint_in_parent.norm();
+    const double length =
+        target == link.end_joint
+            ? link.length
+            : model.links[model.Children(static_cast<int>(l))[0]].joint_in_parent.norm();
     const Eigen::Vector2d n = camera.Undistort(pixel_of(target));
     const Eigen::Vector3d ray = Eigen::Vector3d(n.x(), n.y(), 1).normalized();
     // |s ray - joint| = length: s^2 - 2 s (ray . joint) + |joint|^2 - length^2 = 0.
@@ -178,30 +186,38 @@ ModelTexture ProjectTexture(const Model& model, const Camera& camera, const Mode
           t[k] = Eigen::Vector2d(mesh.uvs[tri[k]].x() * texture_size - 0.5,
                                  mesh.uvs[tri[k]].y() * texture_size - 0.5);
         }
-        const double area = (t[1] - t[0]).x() * (t[2] - t[0]).y() - (t[1] - t[0]).y() * (t[2] - t[0]).x();
+        const double area =
+            (t[1] - t[0]).x() * (t[2] - t[0]).y() - (t[1] - t[0]).y() * (t[2] - t[0]).x();
         if (std::fabs(area) < 1e-12) continue;
         const int x0 = std::max(0, int(std::ceil(std::min({t[0].x(), t[1].x(), t[2].x()}))));
-        const int x1 = std::min(texture_size - 1, int(std::floor(std::max({t[0].x(), t[1].x(), t[2].x()}))));
+        const int x1 =
+            std::min(texture_size - 1, int(std::floor(std::max({t[0].x(), t[1].x(), t[2].x()}))));
         const int y0 = std::max(0, int(std::ceil(std::min({t[0].y(), t[1].y(), t[2].y()}))));
-        const int y1 = std::min(texture_size - 1, int(std::floor(std::max({t[0].y(), t[1].y(), t[2].y()}))));
+        const int y1 =
+            std::min(texture_size - 1, int(std::floor(std::max({t[0].y(), t[1].y(), t[2].y()}))));
         for (int y = y0; y <= y1; ++y) {
           for (int x = x0; x <= x1; ++x) {
             const Eigen::Vector2d p(x, y);
-            const double b1 = ((p - t[0]).x() * (t[2] - t[0]).y() - (p - t[0]).y() * (t[2] - t[0]).x()) / area;
-            const double b2 = ((t[1] - t[0]).x() * (p - t[0]).y() - (t[1] - t[0]).y() * (p - t[0]).x()) / area;
+            const double b1 =
+                ((p - t[0]).x() * (t[2] - t[0]).y() - (p - t[0]).y() * (t[2] - t[0]).x()) / area;
+            const double b2 =
+                ((t[1] - t[0]).x() * (p - t[0]).y() - (t[1] - t[0]).y() * (p - t[0]).x()) / area;
             const double b0 = 1 - b1 - b2;
             if (b0 < -1e-9 || b1 < -1e-9 || b2 < -1e-9) continue;
-            const Eigen::Vector3d point = pose.cam_from_link[l] *
-                (b0 * mesh.vertices[tri[0]] + b1 * mesh.vertices[tri[1]] + b2 * mesh.vertices[tri[2]]);
+            const Eigen::Vector3d point =
+                pose.cam_from_link[l] * (b0 * mesh.vertices[tri[0]] + b1 * mesh.vertices[tri[1]] +
+                                         b2 * mesh.vertices[tri[2]]);
             if (point.z() <= 0) continue;
             const Eigen::Vector2d px = camera.Project(point);
             const int u = int(std::lround(px.x())), v = int(std::lround(px.y()));
             if (u < 0 || v < 0 || u >= camera.width || v >= camera.height) continue;
-            if (link_id.at<int>(v, u) != int(l) || std::fabs(depth.at<float>(v, u) - point.z()) > 0.01) {
+            if (link_id.at<int>(v, u) != int(l) ||
+                std::fabs(depth.at<float>(v, u) - point.z()) > 0.01) {
               continue;  // hidden in the first frame
             }
             cv::Mat patch;
-            cv::getRectSubPix(color, cv::Size(1, 1), cv::Point2f(float(px.x()), float(px.y())), patch);
+            cv::getRectSubPix(color, cv::Size(1, 1), cv::Point2f(float(px.x()), float(px.y())),
+                              patch);
             texture.at<cv::Vec3b>(y, x) = patch.at<cv::Vec3b>(0, 0);
             mask.at<uchar>(y, x) = 255;
           }

@@ -23,7 +23,11 @@ struct IntensityResidual {
   IntensityResidual(const ImageInterpolator& image, const Camera& camera,
                     const Eigen::Vector3d& point, const Eigen::Vector3d& center, double reference,
                     double sigma)
-      : image(image), camera(camera), point(point), center(center), reference(reference),
+      : image(image),
+        camera(camera),
+        point(point),
+        center(center),
+        reference(reference),
         sigma(sigma) {}
 
   template <typename T>

@@ -1,12 +1,12 @@
 #include "mimic/mesh.h"
 
-#include <assimp/Importer.hpp>
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
 
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <array>
+#include <assimp/Importer.hpp>
 #include <cmath>
 #include <filesystem>
 #include <map>
@@ -305,12 +305,9 @@ TriangleMesh LoadMesh(const std::string& path) {
 
 const char* PrimitiveTypeName(PrimitiveType type) {
   switch (type) {
-    case PrimitiveType::kTruncatedCone:
-      return "truncated_cone";
-    case PrimitiveType::kCapsule:
-      return "capsule";
-    case PrimitiveType::kEllipsoid:
-      return "ellipsoid";
+    case PrimitiveType::kTruncatedCone: return "truncated_cone";
+    case PrimitiveType::kCapsule: return "capsule";
+    case PrimitiveType::kEllipsoid: return "ellipsoid";
   }
   return "unknown";
 }

@@ -44,7 +44,8 @@ bool ProjectWithJacobian(const Camera& camera, const Eigen::Vector3d& point, Eig
 // overhead out of the loop over points.
 class LinkCostFunction : public ceres::CostFunction {
  public:
-  LinkCostFunction(const ImagePyramid& frame, int level, const std::vector<PointObservation>& points,
+  LinkCostFunction(const ImagePyramid& frame, int level,
+                   const std::vector<PointObservation>& points,
                    const std::vector<double>& inverse_sigma, const Eigen::Vector3d& center,
                    bool with_translation)
       : grid_(frame.image(level).ptr<float>(), 0, frame.image(level).rows, 0,
@@ -70,7 +71,8 @@ class LinkCostFunction : public ceres::CostFunction {
     const Eigen::Matrix3d rotation = RotationFromVector(Eigen::Vector3d(w));
     const bool want_w = jacobians && jacobians[0];
     const bool want_t = jacobians && with_translation_ && jacobians[1];
-    const Eigen::Matrix3d right_jacobian = want_w ? RightJacobian(Eigen::Vector3d(w)) : Eigen::Matrix3d::Identity();
+    const Eigen::Matrix3d right_jacobian =
+        want_w ? RightJacobian(Eigen::Vector3d(w)) : Eigen::Matrix3d::Identity();
     for (size_t i = 0; i < points_.size(); ++i) {
       const Eigen::Vector3d arm = points_[i].point - center_;
       const Eigen::Vector3d rotated = rotation * arm;
@@ -79,7 +81,8 @@ class LinkCostFunction : public ceres::CostFunction {
       Eigen::Matrix<double, 2, 3> d_pixel;
       Eigen::RowVector3d d_point = Eigen::RowVector3d::Zero();
       residuals[i] = 0;
-      if (ProjectWithJacobian(camera_, moved, &pixel, &d_pixel) && camera_.Contains(pixel, -kBorder)) {
+      if (ProjectWithJacobian(camera_, moved, &pixel, &d_pixel) &&
+          camera_.Contains(pixel, -kBorder)) {
         double value, d_row, d_col;
         image_.Evaluate(pixel.y(), pixel.x(), &value, &d_row, &d_col);
         const double weight = inverse_sigma_[i];
@@ -120,12 +123,11 @@ std::vector<double> InverseSigmas(const ImagePyramid& frame, int level,
     const Eigen::Vector3d moved = rotation * (p.point - center) + center + motion.translation;
     const Eigen::Vector3d normal = rotation * p.normal;
     const Eigen::Matrix3d position =
-        options.use_position_error ? Eigen::Matrix3d(rotation * p.position_covariance *
-                                                     rotation.transpose())
-                                   : Eigen::Matrix3d::Zero();
-    const double variance = IntensityErrorVariance(p.source->gradient[level],
-                                                   ProjectionJacobian(camera, moved), position,
-                                                   normal, options);
+        options.use_position_error
+            ? Eigen::Matrix3d(rotation * p.position_covariance * rotation.transpose())
+            : Eigen::Matrix3d::Zero();
+    const double variance = IntensityErrorVariance(
+        p.source->gradient[level], ProjectionJacobian(camera, moved), position, normal, options);
     inverse[i] = 1.0 / std::sqrt(variance);
   }
   return inverse;
@@ -255,8 +257,8 @@ EstimateSummary EstimateLinkMotion(const ImagePyramid& frame,
       const LinkMotion before = *motion;
       const std::vector<double> inverse_sigma =
           InverseSigmas(frame, level, points, center, *motion, options.error_model);
-      auto* cost = new LinkCostFunction(frame, level, points, inverse_sigma, center,
-                                        estimate_translation);
+      auto* cost =
+          new LinkCostFunction(frame, level, points, inverse_sigma, center, estimate_translation);
       summary.iterations += Solve(cost, options.huber_threshold, motion, estimate_translation,
                                   options.max_iterations, &summary.termination);
       const double change = std::max((motion->rotation - before.rotation).norm(),

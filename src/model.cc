@@ -81,8 +81,7 @@ MeshSource ReadMeshSource(const yaml::Node& mesh, const std::string& base_dir, d
   const yaml::Node type = mesh["primitive"];
   if (!type.Exists()) mesh.Fail("needs either file or primitive");
   if (!ParsePrimitiveType(type.String(), &source.primitive.type)) {
-    type.Fail("unknown primitive '" + type.String() +
-              "' (truncated_cone, capsule or ellipsoid)");
+    type.Fail("unknown primitive '" + type.String() + "' (truncated_cone, capsule or ellipsoid)");
   }
   Primitive& p = source.primitive;
   p.length = length;
@@ -120,7 +119,8 @@ Model LoadModel(const std::string& path) {
     Link& link = r.link;
     link.name = node["name"].String();
     if (link.name.empty()) node["name"].Fail("must not be empty");
-    if (!link_names.insert(link.name).second) node["name"].Fail("duplicate link '" + link.name + "'");
+    if (!link_names.insert(link.name).second)
+      node["name"].Fail("duplicate link '" + link.name + "'");
     r.parent_name = node["parent"].String("");
     link.joint = node["joint"].String();
     if (link.joint.empty()) node["joint"].Fail("must not be empty");
@@ -191,7 +191,8 @@ void SaveModel(const Model& model, const std::string& path) {
   yaml::Writer writer(path);
   cv::FileStorage& fs = writer.fs();
   fs << "name" << model.name;
-  fs << "links" << "[";
+  fs << "links"
+     << "[";
   for (const Link& link : model.links) {
     fs << "{";
     fs << "name" << link.name;
@@ -200,12 +201,13 @@ void SaveModel(const Model& model, const std::string& path) {
     if (!link.end_joint.empty()) fs << "end" << link.end_joint;
     fs << "length" << link.length;
     if (link.parent >= 0) {
-      fs << "joint_in_parent" << std::vector<double>(link.joint_in_parent.data(),
-                                                     link.joint_in_parent.data() + 3);
+      fs << "joint_in_parent"
+         << std::vector<double>(link.joint_in_parent.data(), link.joint_in_parent.data() + 3);
     }
     const Eigen::Vector3d rest = RotationVectorFromMatrix(link.rest_rotation);
     if (rest.norm() > 0) fs << "rest_rotation" << std::vector<double>(rest.data(), rest.data() + 3);
-    fs << "mesh" << "{";
+    fs << "mesh"
+       << "{";
     if (!link.mesh_source.file.empty()) {
       fs << "file" << std::filesystem::absolute(link.mesh_source.file).string();
       fs << "scale" << link.mesh_source.file_scale;

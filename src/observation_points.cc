@@ -88,7 +88,8 @@ std::vector<ObservationPoint> SelectObservationPoints(const Model& model, const 
     // showing it, so that no sample mixes it with the background or another
     // link. Stricter than IsVisible's four pixels, which it implies.
     cv::Mat mask = (view.link_id == int(l));
-    if (m > 0) cv::erode(mask, mask, cv::getStructuringElement(cv::MORPH_RECT, {2 * m + 1, 2 * m + 1}));
+    if (m > 0)
+      cv::erode(mask, mask, cv::getStructuringElement(cv::MORPH_RECT, {2 * m + 1, 2 * m + 1}));
     const Rigid3d link_from_cam = pose.cam_from_link[l].Inverse();
     const TriangleMesh& mesh = model.links[l].mesh;
 

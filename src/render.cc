@@ -73,9 +73,11 @@ void RasteriseLink(const Camera& camera, const TriangleMesh& mesh, const Rigid3d
       area = -area;
     }
     const int x_min = std::max(0, static_cast<int>(std::ceil(std::min({p0.x(), p1.x(), p2.x()}))));
-    const int x_max = std::min(w - 1, static_cast<int>(std::floor(std::max({p0.x(), p1.x(), p2.x()}))));
+    const int x_max =
+        std::min(w - 1, static_cast<int>(std::floor(std::max({p0.x(), p1.x(), p2.x()}))));
     const int y_min = std::max(0, static_cast<int>(std::ceil(std::min({p0.y(), p1.y(), p2.y()}))));
-    const int y_max = std::min(h - 1, static_cast<int>(std::floor(std::max({p0.y(), p1.y(), p2.y()}))));
+    const int y_max =
+        std::min(h - 1, static_cast<int>(std::floor(std::max({p0.y(), p1.y(), p2.y()}))));
     if (x_min > x_max || y_min > y_max) continue;
 
     // Edge k is opposite vertex k; its function is positive inside.
@@ -84,7 +86,8 @@ void RasteriseLink(const Camera& camera, const TriangleMesh& mesh, const Rigid3d
     bool owns[3];
     for (int k = 0; k < 3; ++k) owns[k] = OwnsEdgeSamples(b[k].x() - a[k].x(), b[k].y() - a[k].y());
     const double inv_z[3] = {1.0 / depth[i0], 1.0 / depth[i1], 1.0 / depth[i2]};
-    Eigen::Vector2d uv[3] = {Eigen::Vector2d::Zero(), Eigen::Vector2d::Zero(), Eigen::Vector2d::Zero()};
+    Eigen::Vector2d uv[3] = {Eigen::Vector2d::Zero(), Eigen::Vector2d::Zero(),
+                             Eigen::Vector2d::Zero()};
     if (with_uv) {
       uv[0] = mesh.uvs[i0];
       uv[1] = mesh.uvs[i1];
@@ -236,8 +239,9 @@ RenderOutput Renderer::Render(const Model& model, const ModelPose& pose,
           const int l = samples.link[index];
           if (l < 0) continue;
           ++hits;
-          sum += textures[l].empty() ? colors[l]
-                                     : SampleTexture(textures[l], samples.u[index], samples.v[index]);
+          sum += textures[l].empty()
+                     ? colors[l]
+                     : SampleTexture(textures[l], samples.u[index], samples.v[index]);
         }
       }
       // The background is taken as constant over a pixel: it is already at

@@ -4,15 +4,15 @@
 
 #include <atomic>
 #include <chrono>
-#include <exception>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
+#include <exception>
 #include <filesystem>
 #include <fstream>
+#include <mutex>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
-#include <mutex>
 #include <set>
 #include <thread>
 
@@ -70,7 +70,8 @@ Offsets InterpolateKeyframes(const Model& model, const std::vector<Keyframe>& ke
   const double h00 = 2 * s * s * s - 3 * s * s + 1, h10 = s * s * s - 2 * s * s + s;
   const double h01 = -2 * s * s * s + 3 * s * s, h11 = s * s * s - s * s;
   Offsets out(targets);
-  for (size_t i = 0; i < targets; ++i) out[i] = h00 * p0[i] + h10 * m0[i] + h01 * p1[i] + h11 * m1[i];
+  for (size_t i = 0; i < targets; ++i)
+    out[i] = h00 * p0[i] + h10 * m0[i] + h01 * p1[i] + h11 * m1[i];
   return out;
 }
 
@@ -264,8 +265,8 @@ Scenario LoadScenario(const std::string& path) {
   if (!t.Exists()) t.Fail("missing");
   Trajectory& trajectory = s.trajectory;
   trajectory.initial = ZeroArticulation(s.model);
-  trajectory.initial.cam_from_root = Rigid3d::FromVectors(t["root_rotation"].Vector3(),
-                                                          t["root_position"].Vector3());
+  trajectory.initial.cam_from_root =
+      Rigid3d::FromVectors(t["root_rotation"].Vector3(), t["root_position"].Vector3());
   const yaml::Node initial = t["initial_rotations"];
   for (const std::string& link : initial.Keys()) {
     const int index = s.model.LinkIndex(link);
@@ -313,9 +314,10 @@ Scenario LoadScenario(const std::string& path) {
 }
 
 cv::Mat RenderScenarioFrame(const Scenario& scenario, const Renderer& renderer, int frame) {
-  const ModelPose pose = ForwardKinematics(scenario.model, scenario.trajectory.At(scenario.model, frame));
-  const RenderOutput out = renderer.Render(scenario.model, pose, scenario.appearance,
-                                           scenario.background);
+  const ModelPose pose =
+      ForwardKinematics(scenario.model, scenario.trajectory.At(scenario.model, frame));
+  const RenderOutput out =
+      renderer.Render(scenario.model, pose, scenario.appearance, scenario.background);
   cv::Mat image = out.image;
   if (!scenario.color) cv::cvtColor(image, image, cv::COLOR_BGR2GRAY);
   if (scenario.noise_sigma > 0) {
@@ -332,7 +334,8 @@ cv::Mat RenderScenarioFrame(const Scenario& scenario, const Renderer& renderer, 
 std::vector<std::vector<JointPosition>> ScenarioJointTrack(const Scenario& scenario) {
   std::vector<std::vector<JointPosition>> track;
   for (int k = 0; k < scenario.frames; ++k) {
-    const ModelPose pose = ForwardKinematics(scenario.model, scenario.trajectory.At(scenario.model, k));
+    const ModelPose pose =
+        ForwardKinematics(scenario.model, scenario.trajectory.At(scenario.model, k));
     track.push_back(JointPositions(scenario.model, pose));
   }
   return track;
@@ -393,8 +396,9 @@ GenerationReport GenerateSequence(const Scenario& scenario, const std::string& o
     {
       yaml::Writer meta((temp / "sequence.yaml").string());
       meta.fs() << "name" << scenario.name << "frames" << scenario.frames << "fps" << scenario.fps
-                << "noise_sigma" << scenario.noise_sigma << "seed" << int(scenario.seed)
-                << "color" << int(scenario.color) << "frame_pattern" << "frames/%06d.png";
+                << "noise_sigma" << scenario.noise_sigma << "seed" << int(scenario.seed) << "color"
+                << int(scenario.color) << "frame_pattern"
+                << "frames/%06d.png";
       meta.Close();
     }
 
@@ -412,15 +416,17 @@ GenerationReport GenerateSequence(const Scenario& scenario, const std::string& o
       for (const JointPosition& j : track[k]) {
         const Eigen::Vector3d& p = j.position_in_cam;
         const Eigen::Vector2d uv = scenario.camera.Project(p);
-        joints << k << ',' << j.name << ',' << FormatCsvNumber(p.x()) << ',' << FormatCsvNumber(p.y()) << ',' << FormatCsvNumber(p.z())
-               << ',' << FormatCsvNumber(uv.x()) << ',' << FormatCsvNumber(uv.y()) << '\n';
+        joints << k << ',' << j.name << ',' << FormatCsvNumber(p.x()) << ','
+               << FormatCsvNumber(p.y()) << ',' << FormatCsvNumber(p.z()) << ','
+               << FormatCsvNumber(uv.x()) << ',' << FormatCsvNumber(uv.y()) << '\n';
       }
       for (size_t l = 0; l < model.links.size(); ++l) {
         const Rigid3d& t = pose.cam_from_link[l];
         const Eigen::Vector3d r = t.RotationVector();
         poses << k << ',' << model.links[l].name << ',' << FormatCsvNumber(t.translation.x()) << ','
-              << FormatCsvNumber(t.translation.y()) << ',' << FormatCsvNumber(t.translation.z()) << ',' << FormatCsvNumber(r.x())
-              << ',' << FormatCsvNumber(r.y()) << ',' << FormatCsvNumber(r.z()) << '\n';
+              << FormatCsvNumber(t.translation.y()) << ',' << FormatCsvNumber(t.translation.z())
+              << ',' << FormatCsvNumber(r.x()) << ',' << FormatCsvNumber(r.y()) << ','
+              << FormatCsvNumber(r.z()) << '\n';
         // The seed's motion parameters: rotation about the link's joint at
         // frame k-1, then translation of that joint.
         Eigen::Vector3d dt = Eigen::Vector3d::Zero(), dr = Eigen::Vector3d::Zero();
@@ -429,8 +435,9 @@ GenerationReport GenerateSequence(const Scenario& scenario, const std::string& o
           dt = t.translation - before.translation;
           dr = RotationVectorFromMatrix(t.rotation * before.rotation.transpose());
         }
-        motion << k << ',' << model.links[l].name << ',' << FormatCsvNumber(dt.x()) << ',' << FormatCsvNumber(dt.y())
-               << ',' << FormatCsvNumber(dt.z()) << ',' << FormatCsvNumber(dr.x()) << ',' << FormatCsvNumber(dr.y()) << ','
+        motion << k << ',' << model.links[l].name << ',' << FormatCsvNumber(dt.x()) << ','
+               << FormatCsvNumber(dt.y()) << ',' << FormatCsvNumber(dt.z()) << ','
+               << FormatCsvNumber(dr.x()) << ',' << FormatCsvNumber(dr.y()) << ','
                << FormatCsvNumber(dr.z()) << '\n';
       }
       previous = pose;
@@ -467,8 +474,7 @@ GenerationReport GenerateSequence(const Scenario& scenario, const std::string& o
     throw Error(output_dir + ": cannot rename " + temp.string() + " (" + why + ")");
   }
   if (!old.empty()) fs::remove_all(old, ignored);
-  report.seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  report.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return report;
 }
 

@@ -36,7 +36,8 @@ RobotArm ArmOf(const Robot& robot, const std::string& urdf_path) {
     for (const std::string& joint : arm.joints) all = all && robot.JointIndex(joint) >= 0;
     if (all) return arm;
   }
-  throw Error(urdf_path + ": has neither Robonaut 2's right arm (right/j0..j6) nor the mini "
+  throw Error(urdf_path +
+              ": has neither Robonaut 2's right arm (right/j0..j6) nor the mini "
               "arm's joints");
 }
 

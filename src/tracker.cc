@@ -12,7 +12,8 @@ namespace {
 
 // The 3x6 Jacobian of a point's position with respect to a link's
 // (rotation, translation) about `center`, at zero motion.
-Eigen::Matrix<double, 3, 6> PointJacobian(const Eigen::Vector3d& point, const Eigen::Vector3d& center) {
+Eigen::Matrix<double, 3, 6> PointJacobian(const Eigen::Vector3d& point,
+                                          const Eigen::Vector3d& center) {
   Eigen::Matrix<double, 3, 6> j;
   j.leftCols(3) = -Hat(Eigen::Vector3d(point - center));
   j.rightCols(3) = Eigen::Matrix3d::Identity();
@@ -194,9 +195,10 @@ ModelPose Tracker::Predict(int frame) const {
     m.translation *= speed_up;
     p.rotation = RotationFromVector(m.rotation) * p.rotation;
     const int parent = model_.links[l].parent;
-    p.translation = parent < 0 ? Eigen::Vector3d(p.translation + m.translation)
-                               : Eigen::Vector3d(predicted.cam_from_link[parent] *
-                                                 model_.links[l].joint_in_parent);
+    p.translation =
+        parent < 0
+            ? Eigen::Vector3d(p.translation + m.translation)
+            : Eigen::Vector3d(predicted.cam_from_link[parent] * model_.links[l].joint_in_parent);
   }
   return predicted;
 }

@@ -61,15 +61,11 @@ std::string OpenErrorCause(int err) {
   switch (err) {
     case ENOENT:
     case ENODEV:
-    case ENXIO:
-      return "no such device";
-    case EBUSY:
-      return "busy (another program uses it)";
+    case ENXIO: return "no such device";
+    case EBUSY: return "busy (another program uses it)";
     case EACCES:
-    case EPERM:
-      return "permission denied (is the user in the 'video' group?)";
-    default:
-      return std::string("cannot be opened (") + std::strerror(err) + ")";
+    case EPERM: return "permission denied (is the user in the 'video' group?)";
+    default: return std::string("cannot be opened (") + std::strerror(err) + ")";
   }
 }
 
@@ -277,7 +273,8 @@ void V4l2Camera::StartStreaming() {
 void V4l2Camera::Cancel() {
   cancelled_ = true;
   const uint64_t one = 1;
-  if (wake_fd_ >= 0) [[maybe_unused]] const ssize_t written = write(wake_fd_, &one, sizeof one);
+  if (wake_fd_ >= 0) [[maybe_unused]]
+    const ssize_t written = write(wake_fd_, &one, sizeof one);
 }
 
 void V4l2Camera::Release() noexcept {
@@ -370,8 +367,8 @@ FrameStatus V4l2Camera::Next(Frame* frame, std::string* error) {
     ++dropped;
   }
 
-  const bool monotonic = (buf.flags & V4L2_BUF_FLAG_TIMESTAMP_MASK) ==
-                         V4L2_BUF_FLAG_TIMESTAMP_MONOTONIC;
+  const bool monotonic =
+      (buf.flags & V4L2_BUF_FLAG_TIMESTAMP_MASK) == V4L2_BUF_FLAG_TIMESTAMP_MONOTONIC;
   const double stamp = static_cast<double>(buf.timestamp.tv_sec) + buf.timestamp.tv_usec * 1e-6;
   // Latency needs the clock of MonotonicNow(); without it, the dequeue time is the best guess.
   const double time = monotonic && stamp > 0 ? stamp : MonotonicNow();

@@ -67,9 +67,8 @@ void TrackWriter::Write(const FrameEstimate& e) {
   for (size_t l = 0; l < model_.links.size(); ++l) {
     const LinkMotion& m = e.motion[l];
     motion_ << k << ',' << model_.links[l].name << ',' << Fmt(m.translation.x()) << ','
-            << Fmt(m.translation.y()) << ',' << Fmt(m.translation.z()) << ','
-            << Fmt(m.rotation.x()) << ',' << Fmt(m.rotation.y()) << ',' << Fmt(m.rotation.z())
-            << '\n';
+            << Fmt(m.translation.y()) << ',' << Fmt(m.translation.z()) << ',' << Fmt(m.rotation.x())
+            << ',' << Fmt(m.rotation.y()) << ',' << Fmt(m.rotation.z()) << '\n';
     const Rigid3d& t = e.pose.cam_from_link[l];
     const Eigen::Vector3d r = t.RotationVector();
     poses_ << k << ',' << model_.links[l].name << ',' << Fmt(t.translation.x()) << ','
@@ -82,8 +81,8 @@ void TrackWriter::Write(const FrameEstimate& e) {
   char capture[96];
   std::snprintf(capture, sizeof capture, "%.6f,%.3f,%d", e.capture_time, e.latency_ms,
                 e.dropped_before);
-  stats_ << k << ',' << TrackStatusName(e.status) << ',' << Fmt(e.timestamp) << ',' << timing
-         << ',' << capture << ',' << CsvField(e.message) << '\n';
+  stats_ << k << ',' << TrackStatusName(e.status) << ',' << Fmt(e.timestamp) << ',' << timing << ','
+         << capture << ',' << CsvField(e.message) << '\n';
   // Every frame complete on disk before the next one starts.
   joints_.flush();
   motion_.flush();
@@ -97,7 +96,8 @@ RobotJointsWriter::RobotJointsWriter(const std::string& dir) : path_(dir + "/rob
 }
 
 void RobotJointsWriter::Write(int frame, const std::map<std::string, double>& posture) {
-  for (const auto& [joint, angle] : posture) out_ << frame << ',' << joint << ',' << Fmt(angle) << '\n';
+  for (const auto& [joint, angle] : posture)
+    out_ << frame << ',' << joint << ',' << Fmt(angle) << '\n';
   out_.flush();
   if (!out_) throw Error(path_ + ": writing failed");
 }
@@ -133,14 +133,18 @@ cv::Mat DrawOverlay(const cv::Mat& frame, const Model& model, const Camera& came
     const Rigid3d& t = pose.cam_from_link[l];
     const Eigen::Vector3d a = t.translation;
     const Eigen::Vector3d b = t * Eigen::Vector3d(0, 0, model.links[l].length);
-    if (a.z() > 0 && b.z() > 0) cv::line(out, pixel(a), pixel(b), cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
+    if (a.z() > 0 && b.z() > 0)
+      cv::line(out, pixel(a), pixel(b), cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
   }
   for (const JointPosition& j : joints) {
-    if (j.position_in_cam.z() > 0) cv::circle(out, pixel(j.position_in_cam), 3, cv::Scalar(0, 0, 255), -1, cv::LINE_AA);
+    if (j.position_in_cam.z() > 0)
+      cv::circle(out, pixel(j.position_in_cam), 3, cv::Scalar(0, 0, 255), -1, cv::LINE_AA);
   }
   if (!caption.empty()) {
-    cv::putText(out, caption, {8, 20}, cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(0, 0, 0), 3, cv::LINE_AA);
-    cv::putText(out, caption, {8, 20}, cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
+    cv::putText(out, caption, {8, 20}, cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(0, 0, 0), 3,
+                cv::LINE_AA);
+    cv::putText(out, caption, {8, 20}, cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(255, 255, 255), 1,
+                cv::LINE_AA);
   }
   return out;
 }

@@ -19,7 +19,7 @@ struct Node {
   bool Exists() const { return !node.empty() && !node.isNone(); }
   Node operator[](const std::string& key) const;
   Node operator[](int index) const;
-  int Size() const;  // elements of a sequence; throws if it is not one
+  int Size() const;                       // elements of a sequence; throws if it is not one
   std::vector<std::string> Keys() const;  // keys of a map; throws if it is not one
 
   [[noreturn]] void Fail(const std::string& what) const;

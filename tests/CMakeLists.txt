@@ -53,3 +53,12 @@ target_link_libraries(fake_camera_track PRIVATE mimic_track_app mimic_warnings o
 # mimic-calibrate on a fake camera, for python/test_calibrate_cli.py.
 add_executable(fake_camera_calibrate fake_camera_calibrate.cc fake_v4l2_device.cc)
 target_link_libraries(fake_camera_calibrate PRIVATE mimic_calibrate_app mimic_warnings opencv_imgproc opencv_imgcodecs)
+# The C++ code follows .clang-format (Debian's clang-format; `clang-format -i FILE` fixes a file).
+find_program(MIMIC_CLANG_FORMAT clang-format REQUIRED)
+file(GLOB_RECURSE mimic_cxx_files CONFIGURE_DEPENDS
+  ${PROJECT_SOURCE_DIR}/apps/*.cc ${PROJECT_SOURCE_DIR}/apps/*.h
+  ${PROJECT_SOURCE_DIR}/include/*.h
+  ${PROJECT_SOURCE_DIR}/src/*.cc ${PROJECT_SOURCE_DIR}/src/*.h
+  ${PROJECT_SOURCE_DIR}/tests/*.cc ${PROJECT_SOURCE_DIR}/tests/*.h)
+add_test(NAME style.clang_format COMMAND ${MIMIC_CLANG_FORMAT} --dry-run --Werror ${mimic_cxx_files})
+set_tests_properties(style.clang_format PROPERTIES TIMEOUT 120 LABELS style)

@@ -97,8 +97,8 @@ const std::vector<cv::Mat>& Frames() {
 // printed with an SI prefix: "time_per_frame=412.3us". (A counter scaled to milliseconds would
 // print as "0.4123s": an inverted rate always gets the unit "s".)
 benchmark::Counter TimePerFrame() {
-  return benchmark::Counter(1, benchmark::Counter::kIsIterationInvariantRate |
-                                   benchmark::Counter::kInvert);
+  return benchmark::Counter(
+      1, benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
 }
 
 void BM_CameraNext(benchmark::State& state, const char* format, bool color) {
@@ -138,9 +138,8 @@ void BM_CameraNext(benchmark::State& state, const char* format, bool color) {
     benchmark::ClobberMemory();
     // Next() took the frame that was due, without moving the fake's clock (a fill in the timed
     // part) and without dropping one.
-    if (status != FrameStatus::kOk || fake->produced() != produced ||
-        frame.index != produced - 1 || frame.dropped_before != 0 || frame.grey.empty() ||
-        frame.color.empty() == color) {
+    if (status != FrameStatus::kOk || fake->produced() != produced || frame.index != produced - 1 ||
+        frame.dropped_before != 0 || frame.grey.empty() || frame.color.empty() == color) {
       state.SkipWithError(status != FrameStatus::kOk ? error.c_str() : "unexpected frame");
       break;
     }

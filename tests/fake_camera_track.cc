@@ -9,11 +9,10 @@
 // formats, be busy, not capture, go quiet or vanish after N frames.
 #include <cstdio>
 #include <cstdlib>
+#include <opencv2/imgproc.hpp>
 #include <sstream>
 #include <string>
 #include <vector>
-
-#include <opencv2/imgproc.hpp>
 
 #include "fake_v4l2_device.h"
 #include "mimic/error.h"
@@ -32,12 +31,14 @@ std::vector<std::string> Split(const std::string& list) {
 }
 
 int Usage(const std::string& why) {
-  std::fprintf(stderr,
-               "fake_camera_track: %s\nusage: fake_camera_track [--frames DIR [--first N] [--scale S]] [--fps F] "
-               "[--formats A,B] [--refuse A,B] [--size WxH] [--busy] [--not-capture] "
-               "[--hold-first N] [--stop-after N] [--vanish-after N] [--corrupt-frame K] [--path P] "
-               "[--no-cameras] -- MIMIC-TRACK ARGS\n",
-               why.c_str());
+  std::fprintf(
+      stderr,
+      "fake_camera_track: %s\nusage: fake_camera_track [--frames DIR [--first N] [--scale S]] "
+      "[--fps F] "
+      "[--formats A,B] [--refuse A,B] [--size WxH] [--busy] [--not-capture] "
+      "[--hold-first N] [--stop-after N] [--vanish-after N] [--corrupt-frame K] [--path P] "
+      "[--no-cameras] -- MIMIC-TRACK ARGS\n",
+      why.c_str());
   return 2;
 }
 
@@ -49,7 +50,7 @@ int main(int argc, char** argv) {
   config.width = 640;
   config.height = 480;
   std::string frames;
-  int first = -1;  // frames to load from FRAMES, -1: all
+  int first = -1;    // frames to load from FRAMES, -1: all
   double scale = 1;  // FRAMES resized by this factor
   bool no_cameras = false;
   int i = 1;

@@ -7,8 +7,8 @@
 #include <sys/mman.h>
 
 #include <algorithm>
-#include <chrono>
 #include <cerrno>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -98,10 +98,10 @@ bool FakeV4l2Device::Quiet() const {
 }
 
 void FakeV4l2Device::Fill(Buffer* buffer, int64_t k) const {
-  const size_t source =
-      config_.frames.empty()
-          ? 0
-          : static_cast<size_t>(std::max<int64_t>(k - config_.hold_first, 0)) % config_.frames.size();
+  const size_t source = config_.frames.empty()
+                            ? 0
+                            : static_cast<size_t>(std::max<int64_t>(k - config_.hold_first, 0)) %
+                                  config_.frames.size();
   cv::Mat grey;
   if (!config_.frames.empty()) grey = config_.frames[source];
   if (grey.empty()) grey = cv::Mat(config_.height, config_.width, CV_8UC1, cv::Scalar(128));
@@ -336,8 +336,7 @@ int FakeV4l2Device::Ioctl(int fd, unsigned long request, void* arg) {
       ival->discrete = {1000, static_cast<uint32_t>(std::lround(config_.fps * 1000))};
       return 0;
     }
-    default:
-      return Fail(ENOTTY);
+    default: return Fail(ENOTTY);
   }
 }
 

@@ -1,5 +1,3 @@
-#include "mimic/calibration.h"
-
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -15,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "mimic/calibration.h"
 #include "mimic/camera.h"
 #include "mimic/error.h"
 #include "mimic/frame_source.h"
@@ -153,8 +152,7 @@ cv::Mat BoardTexture(const Chessboard& board, int px) {
 // What a distortion-free CAMERA sees of BOARD at POSE in front of a grey wall: the printed board
 // mapped through the plane's homography at 4x4 samples per pixel, averaged (anti-aliased edges),
 // then a little out of focus (Gaussian, 1 px) and noisy (2 grey levels).
-cv::Mat RenderBoard(const Camera& camera, const Chessboard& board, const Pose& pose,
-                    cv::RNG& rng) {
+cv::Mat RenderBoard(const Camera& camera, const Chessboard& board, const Pose& pose, cv::RNG& rng) {
   constexpr int kSamples = 4, kPx = 128;
   const Camera fine = camera.Scaled(kSamples);
   const Eigen::Matrix3d r = RotationFromVector(pose.rotation);
@@ -343,8 +341,8 @@ TEST_F(OpenCvPhotosTest, WrittenFileLoadsBackWithTheSameNumbers) {
 
 TEST_F(OpenCvPhotosTest, ARealViewMovedIsMovedAndOneNumberedFromTheOtherEndIsNot) {
   const CalibrationView& view = views_->front();
-  std::vector<cv::Point2f> shifted = view.corners, reversed(view.corners.rbegin(),
-                                                            view.corners.rend());
+  std::vector<cv::Point2f> shifted = view.corners,
+                           reversed(view.corners.rbegin(), view.corners.rend());
   for (cv::Point2f& p : shifted) p += cv::Point2f(6, 8);  // 10 px
   EXPECT_NEAR(BoardDisplacement(shifted, view.corners, kBoard), 10.0, 1e-4);
   EXPECT_NEAR(BoardDisplacement(reversed, view.corners, kBoard), 0.0, 1e-9);

@@ -1,5 +1,3 @@
-#include "mimic/camera.h"
-
 #include <ceres/jet.h>
 #include <gtest/gtest.h>
 
@@ -11,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "mimic/camera.h"
 #include "mimic/error.h"
 
 namespace mimic {
@@ -379,7 +378,8 @@ TEST(CameraTest, LoadsRowVectorAndEmptyDistortion) {
 void WriteInteractiveCalibrationFile(const std::string& path, const Camera& camera) {
   cv::FileStorage writer(path, cv::FileStorage::WRITE);
   ASSERT_TRUE(writer.isOpened()) << path;
-  writer << "calibrationDate" << "Mon Jan  1 12:00:00 2024";
+  writer << "calibrationDate"
+         << "Mon Jan  1 12:00:00 2024";
   writer << "framesCount" << 22;
   writer << "cameraResolution" << cv::Size(camera.width, camera.height);
   writer << "cameraMatrix" << CameraMat(camera);
@@ -401,8 +401,10 @@ TEST(CameraTest, LoadsOpenCvInteractiveCalibrationFiles) {
   }
   // Its resolution is [width, height]; anything else is refused by name.
   const std::string path = TempPath("interactive_bad.yaml");
-  const std::string matrix = "cameraMatrix: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n"
-                             "   data: [ " + std::string(kGoodMatrix) + " ]\n";
+  const std::string matrix =
+      "cameraMatrix: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n"
+      "   data: [ " +
+      std::string(kGoodMatrix) + " ]\n";
   WriteFile(path, "%YAML:1.0\n---\ncameraResolution: [ 640, 480, 3 ]\n" + matrix);
   ExpectLoadError(path, "cameraResolution");
   WriteFile(path, "%YAML:1.0\n---\ncameraResolution: [ 640, -480 ]\n" + matrix);

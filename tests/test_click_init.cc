@@ -1,8 +1,6 @@
 // Click initialisation without a window: which joints are asked for (exactly
 // those InitialArticulation needs), the clicker's order, undo, redo and keys,
 // and the drawing shown while clicking.
-#include "mimic/click_init.h"
-
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -13,6 +11,7 @@
 #include <vector>
 
 #include "mimic/camera.h"
+#include "mimic/click_init.h"
 #include "mimic/error.h"
 #include "mimic/initialize.h"
 
@@ -25,7 +24,9 @@ using Action = JointClicker::Action;
 
 const std::string kModels = std::string(MIMIC_DATA_DIR) + "/models/";
 
-Camera SeedCamera() { return LoadCamera(std::string(MIMIC_DATA_DIR) + "/cameras/seed_640x480.yaml"); }
+Camera SeedCamera() {
+  return LoadCamera(std::string(MIMIC_DATA_DIR) + "/cameras/seed_640x480.yaml");
+}
 
 // Clicks `pixels` in order, initialises from them alone (no dimensions) and
 // checks that every clicked joint projects back onto its click.
@@ -42,7 +43,8 @@ void ExpectClicksPlaceTheJoints(const Model& model, const std::vector<Eigen::Vec
   EXPECT_EQ(joints.size(), pixels.size());  // every joint of these models is clicked
   for (const JointPosition& j : joints) {
     ASSERT_GT(j.position_in_cam.z(), 0) << j.name;
-    EXPECT_LT((camera.Project(j.position_in_cam) - init.joint_pixels.at(j.name)).norm(), 0.5) << j.name;
+    EXPECT_LT((camera.Project(j.position_in_cam) - init.joint_pixels.at(j.name)).norm(), 0.5)
+        << j.name;
   }
 }
 
@@ -90,7 +92,8 @@ TEST(InitJointNames, TreeIsDepthFirstAndEveryJointIsNeeded) {
   const Names names = InitJointNames(model);
   EXPECT_EQ(names, (Names{"pelvis", "neck", "l_elbow", "l_wrist", "r_elbow", "head_joint"}));
   InitData init;
-  for (size_t i = 0; i < names.size(); ++i) init.joint_pixels[names[i]] = {300.0 + 7 * i, 100.0 + 40 * i};
+  for (size_t i = 0; i < names.size(); ++i)
+    init.joint_pixels[names[i]] = {300.0 + 7 * i, 100.0 + 40 * i};
   EXPECT_NO_THROW(InitialArticulation(model, SeedCamera(), init));
   for (const std::string& name : names) {
     InitData missing = init;
@@ -103,7 +106,8 @@ TEST(InitJointNames, TreeIsDepthFirstAndEveryJointIsNeeded) {
 TEST(InitJointNames, SharedEndIsClickedOnce) {
   Model model;
   model.name = "fork";
-  model.links = {MakeLink("palm", -1, "wrist", "knuckles"), MakeLink("f1", 0, "k1", "tip", {0.01, 0, 0.3}),
+  model.links = {MakeLink("palm", -1, "wrist", "knuckles"),
+                 MakeLink("f1", 0, "k1", "tip", {0.01, 0, 0.3}),
                  MakeLink("f2", 0, "k2", "tip", {-0.01, 0, 0.3})};
   EXPECT_EQ(InitJointNames(model), (Names{"wrist", "knuckles", "tip"}));
 }
@@ -116,7 +120,8 @@ TEST(InitJointNames, RootWithNothingToPointAtIsRefused) {
 }
 
 TEST(ClickInit, ClickedPixelsPlaceTheRightArmWhereClicked) {
-  ExpectClicksPlaceTheJoints(LoadModel(kModels + "right_arm.yaml"), {{300, 200}, {360, 280}, {420, 250}});
+  ExpectClicksPlaceTheJoints(LoadModel(kModels + "right_arm.yaml"),
+                             {{300, 200}, {360, 280}, {420, 250}});
 }
 
 TEST(ClickInit, ClickedPixelsPlaceTheRightArmHandWhereClicked) {
@@ -136,7 +141,8 @@ TEST(JointClicker, ClicksPlaceTheJointsInOrder) {
   c.Click(5, 6);
   EXPECT_TRUE(c.Complete());
   EXPECT_EQ(c.NextJoint(), "");
-  EXPECT_EQ(c.Pixels(), (std::map<std::string, Eigen::Vector2d>{{"a", {1, 2}}, {"b", {3, 4}}, {"c", {5, 6}}}));
+  EXPECT_EQ(c.Pixels(),
+            (std::map<std::string, Eigen::Vector2d>{{"a", {1, 2}}, {"b", {3, 4}}, {"c", {5, 6}}}));
 }
 
 TEST(JointClicker, ClicksWhenCompleteAndNonFiniteClicksAreIgnored) {
@@ -204,7 +210,8 @@ TEST(JointClicker, DrawMarksTheClicksOnACopy) {
     EXPECT_TRUE(changed_near(drawn, p)) << p;
     EXPECT_FALSE(changed_near(empty, p)) << p;
   }
-  EXPECT_GT(cv::norm(empty.rowRange(0, 25), before.rowRange(0, 25), cv::NORM_INF), 0);  // the prompt
+  EXPECT_GT(cv::norm(empty.rowRange(0, 25), before.rowRange(0, 25), cv::NORM_INF),
+            0);  // the prompt
   const cv::Mat grey(240, 320, CV_8UC1, cv::Scalar(90));
   EXPECT_EQ(c.Draw(grey).type(), CV_8UC3);
   EXPECT_THROW(c.Draw(cv::Mat()), Error);

@@ -1,5 +1,3 @@
-#include "mimic/command_stream.h"
-
 #include <arpa/inet.h>
 #include <gtest/gtest.h>
 #include <netinet/in.h>
@@ -15,6 +13,7 @@
 #include <thread>
 #include <vector>
 
+#include "mimic/command_stream.h"
 #include "mimic/error.h"
 
 namespace mimic {
@@ -46,11 +45,27 @@ double RandomFiniteBits(std::mt19937_64& rng) {
 }
 
 std::string RandomName(std::mt19937_64& rng) {
-  static const std::vector<std::string> kPieces = {
-      "right/j", "left/j", "\"", "\\", "/", "\n", "\t", "\r", "\b", "\f", "\x01", "\x1f",
-      "\xc3\xa9",  // e acute, UTF-8
-      "\xf0\x9f\xa4\x96",  // robot face, 4-byte UTF-8
-      " ", "{", "}", ":", ",", "0", "7"};
+  static const std::vector<std::string> kPieces = {"right/j",
+                                                   "left/j",
+                                                   "\"",
+                                                   "\\",
+                                                   "/",
+                                                   "\n",
+                                                   "\t",
+                                                   "\r",
+                                                   "\b",
+                                                   "\f",
+                                                   "\x01",
+                                                   "\x1f",
+                                                   "\xc3\xa9",          // e acute, UTF-8
+                                                   "\xf0\x9f\xa4\x96",  // robot face, 4-byte UTF-8
+                                                   " ",
+                                                   "{",
+                                                   "}",
+                                                   ":",
+                                                   ",",
+                                                   "0",
+                                                   "7"};
   std::uniform_int_distribution<size_t> piece(0, kPieces.size() - 1);
   std::uniform_int_distribution<int> count(0, 6);
   std::string name;
@@ -97,8 +112,9 @@ TEST(CommandJsonTest, RandomCommandsRoundTripExactly) {
     for (int j = joints(rng); j > 0; --j) {
       command.joints[RandomName(rng)] = trial % 4 == 0 ? RandomFiniteBits(rng) : angle(rng);
     }
-    if (trial == 1) command.joints = {{"min", 5e-324}, {"max", 1.7976931348623157e308},
-                                      {"neg_zero", -0.0}, {"tenth", 0.1}};
+    if (trial == 1)
+      command.joints = {
+          {"min", 5e-324}, {"max", 1.7976931348623157e308}, {"neg_zero", -0.0}, {"tenth", 0.1}};
     const std::string json = ToJson(command);
     RobotCommand parsed;
     std::string error;
@@ -122,8 +138,8 @@ TEST(CommandJsonTest, ParsesWhitespaceAnyKeyOrderAndEscapes) {
   EXPECT_EQ(command.status, "lost");
   EXPECT_TRUE(command.held);
   EXPECT_EQ(command.message, "") << "message is optional";
-  const std::map<std::string, double> expected = {
-      {"right/j0", 0.15}, {"\xc3\xa9\xf0\x9f\xa4\x96\"\\\n", 0}};
+  const std::map<std::string, double> expected = {{"right/j0", 0.15},
+                                                  {"\xc3\xa9\xf0\x9f\xa4\x96\"\\\n", 0}};
   EXPECT_EQ(command.joints, expected);
 }
 
@@ -259,10 +275,9 @@ std::string ErrorOf(Make make) {
 }
 
 TEST(CommandStreamTest, BadUrlsThrowNamingTheUrl) {
-  for (const std::string url :
-       {"udp://127.0.0.1", "udp://:70000", "udp://:65536", "udp://:0", "udp://:", "udp://:-1",
-        "udp://:12a", "udp://: 80", "udp://:+80", "tcp://127.0.0.1:9870", "127.0.0.1:9870",
-        "", "UDP://:9870"}) {
+  for (const std::string url : {"udp://127.0.0.1", "udp://:70000", "udp://:65536", "udp://:0",
+                                "udp://:", "udp://:-1", "udp://:12a", "udp://: 80", "udp://:+80",
+                                "tcp://127.0.0.1:9870", "127.0.0.1:9870", "", "UDP://:9870"}) {
     const std::string message = ErrorOf([&] { CommandSender sender(url); });
     EXPECT_FALSE(message.empty()) << "accepted " << url;
     EXPECT_NE(message.find(url), std::string::npos) << message;
@@ -277,8 +292,8 @@ TEST(CommandStreamTest, AcceptsEmptyHostAndLocalhost) {
   CommandReceiver receiver("udp://:0");
   ASSERT_GT(receiver.port(), 0);
   const std::string port = std::to_string(receiver.port());
-  for (const std::string& url : {"udp://:" + port, "udp://localhost:" + port,
-                                "udp://127.0.0.1:" + port}) {
+  for (const std::string& url :
+       {"udp://:" + port, "udp://localhost:" + port, "udp://127.0.0.1:" + port}) {
     CommandSender sender(url);
     EXPECT_EQ(sender.url(), url);
     const RobotCommand sent = sender.Send(1, 0.0, "ok", {{"j", 0.5}});
@@ -294,8 +309,8 @@ TEST(CommandStreamTest, TwoHundredCommandsArriveInOrder) {
   CommandSender sender("udp://127.0.0.1:" + std::to_string(receiver.port()));
   std::mt19937 rng(7);
   std::uniform_real_distribution<double> angle(-3, 3);
-  const double before = std::chrono::duration<double>(
-                            std::chrono::system_clock::now().time_since_epoch()).count();
+  const double before =
+      std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
   std::vector<RobotCommand> sent;
   // Batches of 10 queue in the receiver's buffer (bounded, so loopback
   // never drops one for lack of room).
@@ -342,9 +357,9 @@ TEST(CommandStreamTest, LostAndNonFiniteFramesHoldTheLastGoodJoints) {
     Posture expected;
   };
   const std::vector<Step> steps = {
-      {"ok", first, false, first},     {"lost", garbage, true, first},
-      {"ok", second, false, second},   {"skipped", {}, true, second},
-      {"ok", with_nan, true, second},  {"ok", with_inf, true, second},
+      {"ok", first, false, first},      {"lost", garbage, true, first},
+      {"ok", second, false, second},    {"skipped", {}, true, second},
+      {"ok", with_nan, true, second},   {"ok", with_inf, true, second},
       {"lost", with_nan, true, second}, {"ok", first, false, first},
   };
   for (size_t i = 0; i < steps.size(); ++i) {
@@ -398,9 +413,9 @@ TEST(CommandStreamTest, MalformedDatagramIsReportedAndTheNextOneReceived) {
   to.sin_port = htons(static_cast<uint16_t>(receiver.port()));
   to.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
   const std::string garbage = "{\"seq\":1,\"capture_time\":NaN}\n";
-  ASSERT_EQ(sendto(fd, garbage.data(), garbage.size(), 0, reinterpret_cast<sockaddr*>(&to),
-                   sizeof to),
-            static_cast<ssize_t>(garbage.size()));
+  ASSERT_EQ(
+      sendto(fd, garbage.data(), garbage.size(), 0, reinterpret_cast<sockaddr*>(&to), sizeof to),
+      static_cast<ssize_t>(garbage.size()));
   close(fd);
   const RobotCommand sent = sender.Send(2, 0.5, "ok", {{"j", 1}});
 

@@ -59,7 +59,8 @@ TEST(CsvColumns, WritersWriteTheDefinedHeaders) {
     TrackWriter writer(dir, model, camera);
     RobotJointsWriter robot(dir);
   }
-  for (const char* file : {"joints.csv", "motion.csv", "poses.csv", "stats.csv", "robot_joints.csv"}) {
+  for (const char* file :
+       {"joints.csv", "motion.csv", "poses.csv", "stats.csv", "robot_joints.csv"}) {
     EXPECT_EQ(FirstLine(dir + "/" + file), defined.at(file)) << file;
   }
 }

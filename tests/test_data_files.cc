@@ -1,11 +1,11 @@
-#include "mimic/data_files.h"
-
 #include <gtest/gtest.h>
 #include <stdlib.h>
 
 #include <filesystem>
 #include <fstream>
 #include <string>
+
+#include "mimic/data_files.h"
 
 namespace mimic {
 namespace {

@@ -1,5 +1,3 @@
-#include "mimic/frame_source.h"
-
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -16,6 +14,7 @@
 #include <vector>
 
 #include "mimic/error.h"
+#include "mimic/frame_source.h"
 
 namespace mimic {
 namespace {

@@ -1,11 +1,11 @@
-#include "mimic/geometry.h"
-
 #include <ceres/jet.h>
 #include <ceres/rotation.h>
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <random>
+
+#include "mimic/geometry.h"
 
 namespace mimic {
 namespace {

@@ -1,5 +1,3 @@
-#include "mimic/live_source.h"
-
 #include <gtest/gtest.h>
 
 #include <atomic>
@@ -11,6 +9,7 @@
 
 #include "fake_v4l2_device.h"
 #include "mimic/error.h"
+#include "mimic/live_source.h"
 #include "mimic/v4l2_camera.h"
 
 namespace mimic {
@@ -28,8 +27,8 @@ std::unique_ptr<LatestFrameSource> LiveCamera(FakeCameraConfig config, int timeo
   }
   V4l2Options options;
   options.timeout_ms = timeout_ms;
-  auto camera = std::make_unique<V4l2Camera>(config.path, options,
-                                             std::make_shared<FakeV4l2Device>(config));
+  auto camera =
+      std::make_unique<V4l2Camera>(config.path, options, std::make_shared<FakeV4l2Device>(config));
   return std::make_unique<LatestFrameSource>(std::move(camera), cancel);
 }
 
@@ -101,8 +100,7 @@ TEST(LatestFrameSourceTest, UnpluggedCameraEndsAsDisconnected) {
   while (live->Next(&frame, &error) == FrameStatus::kOk) {
   }
   EXPECT_EQ(error, "/dev/video0: disconnected");
-  EXPECT_EQ(dynamic_cast<const V4l2Camera&>(live->source()).last_fault(),
-            V4l2Fault::kDisconnected);
+  EXPECT_EQ(dynamic_cast<const V4l2Camera&>(live->source()).last_fault(), V4l2Fault::kDisconnected);
 }
 
 TEST(LatestFrameSourceTest, CancelEndsTheWaitPromptly) {

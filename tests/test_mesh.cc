@@ -1,5 +1,3 @@
-#include "mimic/mesh.h"
-
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
@@ -18,6 +16,7 @@
 #include <vector>
 
 #include "mimic/error.h"
+#include "mimic/mesh.h"
 
 namespace mimic {
 namespace {

@@ -1,5 +1,3 @@
-#include "mimic/ml_estimator.h"
-
 #include <ceres/ceres.h>
 #include <ceres/jet.h>
 #include <gtest/gtest.h>
@@ -13,6 +11,7 @@
 
 #include "intensity_residual.h"
 #include "mimic/camera.h"
+#include "mimic/ml_estimator.h"
 #include "mimic/model.h"
 #include "mimic/observation_points.h"
 #include "mimic/render.h"

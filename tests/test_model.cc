@@ -1,11 +1,10 @@
-#include "mimic/model.h"
-
 #include <gtest/gtest.h>
 
 #include <filesystem>
 #include <fstream>
 
 #include "mimic/error.h"
+#include "mimic/model.h"
 
 namespace mimic {
 namespace {
@@ -35,7 +34,8 @@ void ExpectRefused(const std::string& name, const std::string& text, const std::
   }
 }
 
-constexpr char kCone[] = "{ primitive: truncated_cone, radius_proximal: 0.05, radius_distal: 0.04 }";
+constexpr char kCone[] =
+    "{ primitive: truncated_cone, radius_proximal: 0.05, radius_distal: 0.04 }";
 
 std::string Links(const std::string& body) { return "%YAML:1.0\n---\nname: test\nlinks:\n" + body; }
 
@@ -84,10 +84,14 @@ TEST(Model, ForwardKinematicsOfAKnownPose) {
 }
 
 TEST(Model, RestRotationAndJointOffsetAreApplied) {
-  const std::string path = WriteFile("rest.yaml", Links(std::string(
-      "  - { name: a, joint: j0, end: j1, length: 0.2, mesh: ") + kCone + " }\n"
-      "  - { name: b, parent: a, joint: j1, end: j2, length: 0.1, joint_in_parent: [0.01, 0, 0.2],"
-      " rest_rotation: [1.5707963267948966, 0, 0], mesh: " + kCone + " }\n"));
+  const std::string path = WriteFile(
+      "rest.yaml",
+      Links(std::string("  - { name: a, joint: j0, end: j1, length: 0.2, mesh: ") + kCone +
+            " }\n"
+            "  - { name: b, parent: a, joint: j1, end: j2, length: 0.1, joint_in_parent: [0.01, 0, "
+            "0.2],"
+            " rest_rotation: [1.5707963267948966, 0, 0], mesh: " +
+            kCone + " }\n"));
   const Model model = LoadModel(path);
   const ModelPose pose = ForwardKinematics(model, ZeroArticulation(model));
   const std::vector<JointPosition> joints = JointPositions(model, pose);
@@ -96,11 +100,14 @@ TEST(Model, RestRotationAndJointOffsetAreApplied) {
 }
 
 TEST(Model, ChildrenListedBeforeParentsAreReordered) {
-  const std::string path = WriteFile("order.yaml", Links(
-      std::string("  - { name: hand, parent: forearm, joint: wrist, length: 0.1, mesh: ") + kCone +
-      " }\n  - { name: forearm, parent: upper, joint: elbow, end: wrist, length: 0.2, mesh: " +
-      kCone + " }\n  - { name: upper, joint: shoulder, end: elbow, length: 0.3, mesh: " + kCone +
-      " }\n"));
+  const std::string path = WriteFile(
+      "order.yaml",
+      Links(
+          std::string("  - { name: hand, parent: forearm, joint: wrist, length: 0.1, mesh: ") +
+          kCone +
+          " }\n  - { name: forearm, parent: upper, joint: elbow, end: wrist, length: 0.2, mesh: " +
+          kCone + " }\n  - { name: upper, joint: shoulder, end: elbow, length: 0.3, mesh: " +
+          kCone + " }\n"));
   const Model model = LoadModel(path);
   ASSERT_EQ(model.links.size(), 3u);
   EXPECT_EQ(model.links[0].name, "upper");
@@ -147,36 +154,44 @@ TEST(Model, ScalingToAPersonMovesTheChildJointAndTheSurface) {
 }
 
 TEST(Model, BadModelsAreRefusedNamingTheField) {
-  const std::string a = std::string("  - { name: a, joint: j0, end: j1, length: 0.2, mesh: ") + kCone + " }\n";
-  ExpectRefused("unknown_parent.yaml",
-                Links(a + "  - { name: b, parent: nobody, joint: j1, length: 0.2, mesh: " + kCone + " }\n"),
-                "links[1].parent");
-  ExpectRefused("cycle.yaml",
-                Links(a + "  - { name: b, parent: c, joint: j1, length: 0.2, mesh: " + kCone + " }\n" +
-                      "  - { name: c, parent: b, joint: j2, length: 0.2, mesh: " + kCone + " }\n"),
-                "cycle");
-  ExpectRefused("zero_length.yaml",
-                Links(a + "  - { name: b, parent: a, joint: j1, length: 0, mesh: " + kCone + " }\n"),
-                "links[1].length");
+  const std::string a =
+      std::string("  - { name: a, joint: j0, end: j1, length: 0.2, mesh: ") + kCone + " }\n";
+  ExpectRefused(
+      "unknown_parent.yaml",
+      Links(a + "  - { name: b, parent: nobody, joint: j1, length: 0.2, mesh: " + kCone + " }\n"),
+      "links[1].parent");
+  ExpectRefused(
+      "cycle.yaml",
+      Links(a + "  - { name: b, parent: c, joint: j1, length: 0.2, mesh: " + kCone + " }\n" +
+            "  - { name: c, parent: b, joint: j2, length: 0.2, mesh: " + kCone + " }\n"),
+      "cycle");
+  ExpectRefused(
+      "zero_length.yaml",
+      Links(a + "  - { name: b, parent: a, joint: j1, length: 0, mesh: " + kCone + " }\n"),
+      "links[1].length");
   ExpectRefused("missing_mesh.yaml",
                 Links(a + "  - { name: b, parent: a, joint: j1, length: 0.2,"
                           " mesh: { file: no_such_mesh.obj } }\n"),
                 "links[1].mesh.file");
-  ExpectRefused("duplicate.yaml",
-                Links(a + "  - { name: a, parent: a, joint: j1, length: 0.2, mesh: " + kCone + " }\n"),
-                "links[1].name");
+  ExpectRefused(
+      "duplicate.yaml",
+      Links(a + "  - { name: a, parent: a, joint: j1, length: 0.2, mesh: " + kCone + " }\n"),
+      "links[1].name");
   ExpectRefused("two_roots.yaml",
                 Links(a + "  - { name: b, joint: j1, length: 0.2, mesh: " + kCone + " }\n"),
                 "links[1].parent");
   ExpectRefused("bad_primitive.yaml",
-                Links("  - { name: a, joint: j0, length: 0.2, mesh: { primitive: cube, radius_proximal: 1 } }\n"),
+                Links("  - { name: a, joint: j0, length: 0.2, mesh: { primitive: cube, "
+                      "radius_proximal: 1 } }\n"),
                 "links[0].mesh.primitive");
   ExpectRefused("bad_radius.yaml",
-                Links("  - { name: a, joint: j0, length: 0.2, mesh: { primitive: capsule, radius_proximal: -1 } }\n"),
+                Links("  - { name: a, joint: j0, length: 0.2, mesh: { primitive: capsule, "
+                      "radius_proximal: -1 } }\n"),
                 "links[0].mesh.radius_proximal");
-  ExpectRefused("nan_length.yaml",
-                Links(std::string("  - { name: a, joint: j0, length: .nan, mesh: ") + kCone + " }\n"),
-                "links[0].length");
+  ExpectRefused(
+      "nan_length.yaml",
+      Links(std::string("  - { name: a, joint: j0, length: .nan, mesh: ") + kCone + " }\n"),
+      "links[0].length");
   ExpectRefused("no_links.yaml", "%YAML:1.0\n---\nname: x\n", "links");
   ExpectRefused("malformed.yaml", "%YAML:1.0\n---\nlinks: [ { name: a, joint: \n", "YAML");
   try {
@@ -194,7 +209,8 @@ TEST(Model, AMeshFileIsLoadedRelativeToTheModel) {
   std::ofstream(dir + "/tetra.obj") << "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\n"
                                        "f 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n";
   const std::string path = WriteFile(
-      "file_mesh.yaml", Links("  - { name: a, joint: j0, length: 0.2, mesh: { file: tetra.obj, scale: 0.1 } }\n"));
+      "file_mesh.yaml",
+      Links("  - { name: a, joint: j0, length: 0.2, mesh: { file: tetra.obj, scale: 0.1 } }\n"));
   const Model model = LoadModel(path);
   EXPECT_EQ(model.links[0].mesh.triangles.size(), 4u);
   EXPECT_NEAR(model.links[0].mesh.Bounds().max().z(), 0.1, 1e-12);

@@ -1,11 +1,10 @@
-#include "mimic/render.h"
-
 #include <gtest/gtest.h>
 
 #include <random>
 #include <string>
 
 #include "mimic/error.h"
+#include "mimic/render.h"
 
 namespace mimic {
 namespace {
@@ -45,7 +44,8 @@ TriangleMesh Plate(double h, double u0, double u1, double v0, double v1) {
 // clamps, texel centres at (i + 0.5) / size), written independently.
 double ReferenceTexel(const cv::Mat& texture, double u, double v) {
   const double x = (u - std::floor(u)) * texture.cols - 0.5;
-  const double y = std::clamp(std::clamp(v, 0.0, 1.0) * texture.rows - 0.5, 0.0, texture.rows - 1.0);
+  const double y =
+      std::clamp(std::clamp(v, 0.0, 1.0) * texture.rows - 0.5, 0.0, texture.rows - 1.0);
   const int x0 = static_cast<int>(std::floor(x)), y0 = static_cast<int>(std::floor(y));
   const double fx = x - x0, fy = y - y0;
   auto at = [&](int xi, int yi) {
@@ -62,7 +62,8 @@ TEST(Render, TexturedPlaneMatchesTheAnalyticImage) {
   cv::Mat texture(64, 64, CV_8UC1);
   for (int y = 0; y < 64; ++y) {
     for (int x = 0; x < 64; ++x) {
-      texture.at<uchar>(y, x) = cv::saturate_cast<uchar>(128 + 100 * std::sin(x * 0.4) * std::cos(y * 0.3));
+      texture.at<uchar>(y, x) =
+          cv::saturate_cast<uchar>(128 + 100 * std::sin(x * 0.4) * std::cos(y * 0.3));
     }
   }
   const double h = 0.2;
@@ -121,7 +122,8 @@ TEST(Render, TriangleCoverageMatchesItsAnalyticArea) {
     const RenderOutput out = Renderer(camera, RenderOptions{5, 0.01}).Render(model, pose, {white});
 
     Eigen::Vector2d p[3];
-    for (int i = 0; i < 3; ++i) p[i] = camera.Project(Eigen::Vector3d(m.vertices[i] + Eigen::Vector3d(0, 0, 1)));
+    for (int i = 0; i < 3; ++i)
+      p[i] = camera.Project(Eigen::Vector3d(m.vertices[i] + Eigen::Vector3d(0, 0, 1)));
     const double area = 0.5 * std::fabs((p[1] - p[0]).x() * (p[2] - p[0]).y() -
                                         (p[1] - p[0]).y() * (p[2] - p[0]).x());
     if (area < 2000) continue;  // small triangles: the sampling grid dominates
@@ -149,7 +151,8 @@ TEST(Render, SharedEdgesAreNeitherCountedTwiceNorLeftOpen) {
 TEST(Render, EdgesAreAntiAliased) {
   const Camera camera = TestCamera();
   const Model model = SingleLink(Plate(0.1, 0, 1, 0, 1));
-  const ModelPose pose{{Rigid3d::FromVectors(Eigen::Vector3d(0, 0, 0.3), Eigen::Vector3d(0, 0, 1))}};
+  const ModelPose pose{
+      {Rigid3d::FromVectors(Eigen::Vector3d(0, 0, 0.3), Eigen::Vector3d(0, 0, 1))}};
   LinkAppearance white;
   white.color = cv::Scalar(255, 255, 255);
   const RenderOutput out = Renderer(camera, RenderOptions{3, 0.01}).Render(model, pose, {white});
@@ -192,8 +195,7 @@ TEST(Render, BackgroundShowsWhereNoLinkIs) {
   const Model model = SingleLink(Plate(0.05, 0, 1, 0, 1));
   const ModelPose pose{{Rigid3d(Eigen::Matrix3d::Identity(), Eigen::Vector3d(0, 0, 1))}};
   cv::Mat background(camera.height, camera.width, CV_8UC3, cv::Scalar(10, 20, 30));
-  const RenderOutput out =
-      Renderer(camera).Render(model, pose, {LinkAppearance{}}, background);
+  const RenderOutput out = Renderer(camera).Render(model, pose, {LinkAppearance{}}, background);
   EXPECT_EQ(out.image.at<cv::Vec3f>(5, 5), cv::Vec3f(10, 20, 30));
   EXPECT_EQ(out.image.at<cv::Vec3f>(camera.height / 2, camera.width / 2), cv::Vec3f(128, 128, 128));
 }

@@ -1,5 +1,3 @@
-#include "mimic/robot.h"
-
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -11,6 +9,7 @@
 #include <set>
 
 #include "mimic/error.h"
+#include "mimic/robot.h"
 #include "mimic/synthetic.h"
 
 namespace mimic {

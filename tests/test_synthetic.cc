@@ -1,5 +1,3 @@
-#include "mimic/synthetic.h"
-
 #include <gtest/gtest.h>
 
 #include <filesystem>
@@ -7,6 +5,7 @@
 #include <sstream>
 
 #include "mimic/error.h"
+#include "mimic/synthetic.h"
 
 namespace mimic {
 namespace {
@@ -27,7 +26,9 @@ TEST(Synthetic, SameSeedSameFramesDifferentSeedDifferentNoise) {
   // Noise is also different from frame to frame of one sequence.
   scenario.trajectory.oscillations.clear();  // frames 5 and 6 then show the same arm
   EXPECT_GT(cv::norm(RenderScenarioFrame(scenario, renderer, 5),
-                     RenderScenarioFrame(scenario, renderer, 6), cv::NORM_L1) / a.total(), 1.0);
+                     RenderScenarioFrame(scenario, renderer, 6), cv::NORM_L1) /
+                a.total(),
+            1.0);
 }
 
 TEST(Synthetic, NoiseHasTheRequestedSigma) {
@@ -52,7 +53,9 @@ TEST(Synthetic, KeyframesAreMetAndTheMotionStartsAtRest) {
   const Keyframe& key = s.trajectory.keyframes[1];
   const Articulation a = s.trajectory.At(s.model, key.frame);
   EXPECT_LT((a.cam_from_root.translation - s.trajectory.initial.cam_from_root.translation -
-             key.root_translation).norm(), 1e-12);
+             key.root_translation)
+                .norm(),
+            1e-12);
   const Eigen::Matrix3d expected = s.trajectory.initial.cam_from_root.rotation *
                                    RotationFromVector(key.rotations.at("upper_arm"));
   EXPECT_LT((a.cam_from_root.rotation - expected).norm(), 1e-12);
@@ -95,7 +98,8 @@ TEST(Synthetic, EveryBundledScenarioLoadsAndStaysInTheImage) {
     for (const std::vector<JointPosition>& frame : ScenarioJointTrack(s)) {
       for (const JointPosition& j : frame) {
         ASSERT_GT(j.position_in_cam.z(), 0.3) << name;
-        ASSERT_TRUE(s.camera.Contains(s.camera.Project(j.position_in_cam), -20)) << name << " " << j.name;
+        ASSERT_TRUE(s.camera.Contains(s.camera.Project(j.position_in_cam), -20))
+            << name << " " << j.name;
       }
     }
   }
@@ -160,8 +164,9 @@ TEST(Synthetic, BadScenariosAreRefusedNamingTheField) {
   const std::string dir = std::string(MIMIC_TEST_TMP_DIR) + "/scenario";
   std::filesystem::create_directories(dir);
   const std::string data = MIMIC_DATA_DIR;
-  const std::string base = "%YAML:1.0\n---\nmodel: " + data + "/models/right_arm.yaml\ncamera: " +
-                           data + "/cameras/seed_640x480.yaml\n";
+  const std::string base = "%YAML:1.0\n---\nmodel: " + data +
+                           "/models/right_arm.yaml\ncamera: " + data +
+                           "/cameras/seed_640x480.yaml\n";
   const std::string trajectory =
       "trajectory: { root_position: [0, 0, 1.5], root_rotation: [0, 0, 0] }\n";
   const std::pair<std::string, std::string> cases[] = {
@@ -169,8 +174,10 @@ TEST(Synthetic, BadScenariosAreRefusedNamingTheField) {
       {base + "noise_sigma: -1\n" + trajectory, "noise_sigma"},
       {base + "appearance: [ { link: upper_arm, texture: nope.png } ]\n" + trajectory,
        "appearance[0].texture"},
-      {base + "appearance: [ { link: tail, color: [1, 2, 3] } ]\n" + trajectory, "appearance[0].link"},
-      {base + "dimensions: [ { link: forearm, length: 0 } ]\n" + trajectory, "dimensions[0].length"},
+      {base + "appearance: [ { link: tail, color: [1, 2, 3] } ]\n" + trajectory,
+       "appearance[0].link"},
+      {base + "dimensions: [ { link: forearm, length: 0 } ]\n" + trajectory,
+       "dimensions[0].length"},
       {base, "trajectory"},
       {base + "trajectory: { root_position: [0, 0], root_rotation: [0, 0, 0] }\n",
        "trajectory.root_position"},

@@ -2,8 +2,6 @@
 // reach_hand): initialisation from true joint pixels, observation point
 // selection, tracking against the ground truth, bad frames, and the CSV
 // writer. Frames are rendered once and shared, which keeps the file fast.
-#include "mimic/tracker.h"
-
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -22,6 +20,7 @@
 #include "mimic/initialize.h"
 #include "mimic/observation_points.h"
 #include "mimic/synthetic.h"
+#include "mimic/tracker.h"
 #include "mimic/writers.h"
 
 namespace mimic {
@@ -665,7 +664,8 @@ TEST(Initialise, ProjectedTextureMatchesTheScenariosTexture) {
     cv::hconcat(b.colRange(size / 2, size), b.colRange(0, size / 2), rolled);
     cv::absdiff(a, rolled, diff);
     const cv::Scalar wrong = cv::mean(diff, inner);
-    EXPECT_GT((wrong[0] + wrong[1] + wrong[2]) / 3, (mean_difference[0] + mean_difference[1] + mean_difference[2]) / 3 + 5)
+    EXPECT_GT((wrong[0] + wrong[1] + wrong[2]) / 3,
+              (mean_difference[0] + mean_difference[1] + mean_difference[2]) / 3 + 5)
         << s.model.links[l].name;
   }
 }

@@ -378,7 +378,8 @@ TEST(V4l2CameraTest, RefusesOutOfRangeOptionsNamingThem) {
     V4l2Camera camera("/dev/video0", options, fake);
     ADD_FAILURE() << "no error";
   } catch (const Error& e) {
-    EXPECT_EQ(std::string(e.what()), "/dev/video0: camera options: fps must be in (0, 10000], got 0");
+    EXPECT_EQ(std::string(e.what()),
+              "/dev/video0: camera options: fps must be in (0, 10000], got 0");
   }
   EXPECT_EQ(fake->open_fds(), 0);
   std::string why;

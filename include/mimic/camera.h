@@ -46,8 +46,8 @@ struct Camera {
     const T r4 = r2 * r2;
     const T r6 = r4 * r2;
     const double* d = distortion.data();
-    const T radial = (T(1) + d[0] * r2 + d[1] * r4 + d[4] * r6) /
-                     (T(1) + d[5] * r2 + d[6] * r4 + d[7] * r6);
+    const T radial =
+        (T(1) + d[0] * r2 + d[1] * r4 + d[4] * r6) / (T(1) + d[5] * r2 + d[6] * r4 + d[7] * r6);
     const T xy = n.x() * n.y();
     return {n.x() * radial + T(2 * d[2]) * xy + d[3] * (r2 + T(2) * n.x() * n.x()),
             n.y() * radial + d[2] * (r2 + T(2) * n.y() * n.y()) + T(2 * d[3]) * xy};
@@ -76,10 +76,10 @@ struct Camera {
 // fields OpenCV's calibration sample writes, and the views' names);
 // LoadCamera ignores them.
 struct CalibrationRecord {
-  std::string calibration_time;  // omitted when empty
-  int board_width = 0;           // inner corners along a row
-  int board_height = 0;          // ... along a column
-  double square_size = 0;        // metres
+  std::string calibration_time;                      // omitted when empty
+  int board_width = 0;                               // inner corners along a row
+  int board_height = 0;                              // ... along a column
+  double square_size = 0;                            // metres
   double avg_reprojection_error = 0;                 // RMS over every corner, px
   std::vector<double> per_view_reprojection_errors;  // px; nframes is their count
   std::vector<std::string> views;                    // the images or frames, in order

@@ -13,5 +13,6 @@ namespace mimic::internal {
 
 }  // namespace mimic::internal
 
-#define MIMIC_CHECK(condition) \
-  ((condition) ? static_cast<void>(0) : ::mimic::internal::CheckFailed(#condition, __FILE__, __LINE__))
+#define MIMIC_CHECK(condition)        \
+  ((condition) ? static_cast<void>(0) \
+               : ::mimic::internal::CheckFailed(#condition, __FILE__, __LINE__))

@@ -22,12 +22,12 @@ namespace mimic {
 
 struct RobotCommand {
   uint64_t sequence = 0;
-  double capture_time = 0;  // the frame's timestamp (s)
-  double send_time = 0;     // wall clock when sent (s since the epoch)
-  std::string status;       // the tracker's: "ok", "lost", "skipped"
-  bool held = false;        // joints are the last good command's, not this frame's
+  double capture_time = 0;               // the frame's timestamp (s)
+  double send_time = 0;                  // wall clock when sent (s since the epoch)
+  std::string status;                    // the tracker's: "ok", "lost", "skipped"
+  bool held = false;                     // joints are the last good command's, not this frame's
   std::map<std::string, double> joints;  // robot joint angles (rad); empty if held before any good
-  std::string message;      // why it is held; empty otherwise
+  std::string message;                   // why it is held; empty otherwise
 };
 
 // The JSON line, without the terminating '\n'. Throws mimic::Error naming

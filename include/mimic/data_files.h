@@ -12,7 +12,8 @@ namespace mimic {
 // beside the running executable's bin/ (an installed or unpacked copy,
 // wherever its prefix is); the data/ of the source tree this library was
 // built from (build-tree commands); the configured install prefix's
-// share/mimic (other programs linking the library). "" when none exists. An existing $MIMIC_DATA_DIR that is not a folder is not used.
+// share/mimic (other programs linking the library). "" when none exists. An existing
+// $MIMIC_DATA_DIR that is not a folder is not used.
 std::string DataDirectory();
 
 // What a command-line file argument names: an existing path as it is;

@@ -13,12 +13,12 @@
 namespace mimic {
 
 struct Frame {
-  int index = 0;           // 0 for the first frame of the source
-  double timestamp = 0;    // seconds since the first frame (from fps when the source has none)
-  cv::Mat grey;            // CV_8UC1
-  cv::Mat color;           // CV_8UC3 (BGR); the grey image replicated for grey sources;
-                           // empty when a camera was asked for grey only
-  std::string name;        // file name or "frame N", for messages
+  int index = 0;         // 0 for the first frame of the source
+  double timestamp = 0;  // seconds since the first frame (from fps when the source has none)
+  cv::Mat grey;          // CV_8UC1
+  cv::Mat color;         // CV_8UC3 (BGR); the grey image replicated for grey sources;
+                         // empty when a camera was asked for grey only
+  std::string name;      // file name or "frame N", for messages
   // Live sources: when the frame was captured, in seconds on the monotonic
   // clock (CLOCK_MONOTONIC, std::chrono::steady_clock), and how many frames
   // were dropped between the previous frame handed over and this one. Files
@@ -28,9 +28,9 @@ struct Frame {
 };
 
 enum class FrameStatus {
-  kOk,           // a frame was read
-  kUnreadable,   // this frame could not be decoded; the source goes on with the next
-  kEnd,          // no more frames
+  kOk,          // a frame was read
+  kUnreadable,  // this frame could not be decoded; the source goes on with the next
+  kEnd,         // no more frames
 };
 
 class FrameSource {

@@ -16,8 +16,8 @@ namespace mimic {
 
 struct TriangleMesh {
   std::vector<Eigen::Vector3d> vertices;
-  std::vector<Eigen::Vector3d> normals;  // per vertex, unit, outward; may be empty
-  std::vector<Eigen::Vector2d> uvs;      // per vertex; may be empty
+  std::vector<Eigen::Vector3d> normals;    // per vertex, unit, outward; may be empty
+  std::vector<Eigen::Vector2d> uvs;        // per vertex; may be empty
   std::vector<Eigen::Vector3i> triangles;  // counter-clockwise seen from outside
 
   bool HasNormals() const { return !vertices.empty() && normals.size() == vertices.size(); }

@@ -43,10 +43,10 @@ Eigen::Matrix<double, 2, 3> ProjectionJacobian(const Camera& camera, const Eigen
 
 struct EstimatorOptions {
   ErrorModelOptions error_model;
-  int max_iterations = 20;     // Ceres iterations per solve
-  int reweightings = 2;        // extra solves at full resolution with sigma_i recomputed
+  int max_iterations = 20;         // Ceres iterations per solve
+  int reweightings = 2;            // extra solves at full resolution with sigma_i recomputed
   double update_tolerance = 1e-7;  // stop re-weighting below this change (rad, m)
-  double huber_threshold = 0;  // in sigmas; 0 = the pure Gaussian ML estimate
+  double huber_threshold = 0;      // in sigmas; 0 = the pure Gaussian ML estimate
   // False, with the offending option named in *WHY (error_model's as
   // "error_model.NAME"), when a value is out of range.
   bool IsValid(std::string* why = nullptr) const;
@@ -57,7 +57,7 @@ struct PointObservation {
   Eigen::Vector3d point = Eigen::Vector3d::Zero();   // camera coordinates before the motion
   Eigen::Vector3d normal = Eigen::Vector3d::Zero();  // camera coordinates
   Eigen::Matrix3d position_covariance = Eigen::Matrix3d::Zero();  // Sigma_P, m^2
-  const ObservationPoint* source = nullptr;          // reference intensities and gradients
+  const ObservationPoint* source = nullptr;  // reference intensities and gradients
 };
 
 struct LinkMotion {

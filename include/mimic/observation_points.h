@@ -30,11 +30,11 @@ struct ObservationPoint {
 };
 
 struct ObservationOptions {
-  double min_gradient = 5.0;      // |g| in grey levels per pixel at level 0
+  double min_gradient = 5.0;       // |g| in grey levels per pixel at level 0
   int max_points_per_link = 2000;  // the strongest gradients, at most one per cell
-  int cell_size = 2;              // pixels
-  int silhouette_margin = 2;      // pixels kept away from any link's outline
-  double min_view_cosine = 0.25;  // surface must face the camera at least this much
+  int cell_size = 2;               // pixels
+  int silhouette_margin = 2;       // pixels kept away from any link's outline
+  double min_view_cosine = 0.25;   // surface must face the camera at least this much
   // False, with the offending option named in *WHY, when a value is out of range.
   bool IsValid(std::string* why = nullptr) const;
 };

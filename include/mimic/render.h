@@ -40,9 +40,9 @@ struct LinkAppearance {
 };
 
 struct RenderOutput {
-  cv::Mat image;    // CV_32FC3, BGR in grey levels 0..255
-  cv::Mat depth;    // CV_32F, camera z (metres) of the surface at the pixel centre; 0 = none
-  cv::Mat link_id;  // CV_32S, link index at the pixel centre; -1 = background
+  cv::Mat image;     // CV_32FC3, BGR in grey levels 0..255
+  cv::Mat depth;     // CV_32F, camera z (metres) of the surface at the pixel centre; 0 = none
+  cv::Mat link_id;   // CV_32S, link index at the pixel centre; -1 = background
   cv::Mat coverage;  // CV_32F, fraction of the pixel's samples that hit a link
 };
 

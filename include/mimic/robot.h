@@ -20,10 +20,10 @@ namespace mimic {
 struct RobotJoint {
   std::string name;
   std::string parent_link, child_link;
-  bool revolute = false;  // revolute or continuous; everything else is treated as fixed
+  bool revolute = false;      // revolute or continuous; everything else is treated as fixed
   Rigid3d parent_from_joint;  // the joint's origin in the parent link
   Eigen::Vector3d axis = Eigen::Vector3d::UnitZ();  // in the joint frame, unit
-  double lower = 0, upper = 0;  // limits (revolute); continuous: -inf, +inf
+  double lower = 0, upper = 0;                      // limits (revolute); continuous: -inf, +inf
 };
 
 // A link's visual. Mesh files are loaded with LoadMesh and scaled; a file
@@ -97,7 +97,7 @@ struct RetargetOptions {
 };
 
 struct RetargetResult {
-  Posture posture;  // the arm's joints, within the limits, always finite
+  Posture posture;             // the arm's joints, within the limits, always finite
   double upper_arm_error = 0;  // angle (rad) between robot and person upper-arm directions
   double forearm_error = 0;    // the same for the forearm; both NaN for an invalid input
   // The solver met its tolerances, also for a direction out of reach (whose

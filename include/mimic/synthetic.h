@@ -31,12 +31,12 @@ struct Oscillation {
   std::string target;  // "root" (its translation) or a link name (its rotation)
   int axis = 0;        // 0, 1, 2 = x, y, z
   double amplitude = 0;
-  double period = 1;   // frames
-  double phase = 0;    // radians
+  double period = 1;  // frames
+  double phase = 0;   // radians
 };
 
 struct Trajectory {
-  Articulation initial;            // frame 0 before any offset
+  Articulation initial;             // frame 0 before any offset
   std::vector<Keyframe> keyframes;  // sorted by frame; interpolated by Catmull-Rom splines
   std::vector<Oscillation> oscillations;
 
@@ -53,7 +53,7 @@ struct Scenario {
   cv::Mat background;
   Trajectory trajectory;
   int frames = 100;
-  double fps = 30;  // frame rate the sequence stands for
+  double fps = 30;         // frame rate the sequence stands for
   double noise_sigma = 0;  // grey levels, per channel, per pixel
   unsigned seed = 1;
   bool color = true;  // false: frames are single-channel grey

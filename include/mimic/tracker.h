@@ -26,11 +26,11 @@ namespace mimic {
 struct TrackerOptions {
   ObservationOptions points;
   EstimatorOptions estimator;
-  int pyramid_levels = 2;         // 1 = full resolution only
-  double smoothing_sigma = 0.7;   // Gaussian blur of every frame, pixels (0 = none)
-  bool predict_motion = true;     // start each frame from the last frame's motion
-  int min_points = 20;            // per link; fewer and the frame is lost
-  double lost_residual_rms = 30;  // grey levels; a larger RMS frame difference is lost
+  int pyramid_levels = 2;                    // 1 = full resolution only
+  double smoothing_sigma = 0.7;              // Gaussian blur of every frame, pixels (0 = none)
+  bool predict_motion = true;                // start each frame from the last frame's motion
+  int min_points = 20;                       // per link; fewer and the frame is lost
+  double lost_residual_rms = 30;             // grey levels; a larger RMS frame difference is lost
   double visibility_depth_tolerance = 0.01;  // metres between a point and the rendered surface
   // False, with the offending option named in *WHY ("pyramid_levels must be
   // in [1, 6], got 0"; those of `points` and `estimator` as "points.NAME",

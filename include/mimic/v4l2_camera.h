@@ -97,7 +97,7 @@ class V4l2Camera : public FrameSource {
   void Release() noexcept;
   int Xioctl(unsigned long request, void* arg);
   [[noreturn]] void Fail(const std::string& what) const;  // what failed, with errno's cause
-  FrameStatus End(V4l2Fault fault, std::string* error);  // ends the source with FAULT
+  FrameStatus End(V4l2Fault fault, std::string* error);   // ends the source with FAULT
 
   std::string path_;
   V4l2Options options_;

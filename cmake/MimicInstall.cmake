@@ -13,10 +13,13 @@ install(TARGETS mimic-synth mimic-track mimic-robot mimic-calibrate
 
 install(DIRECTORY data/ DESTINATION ${MIMIC_INSTALL_DATADIR} COMPONENT runtime
   PATTERN readme EXCLUDE)  # the README's pictures
+# The analysis commands and, beside them, the package they import.
 install(PROGRAMS
     python/check_sequence.py python/evaluate.py python/mimic_csv.py python/plot.py
     python/report.py python/timing.py
   DESTINATION ${MIMIC_INSTALL_DATADIR}/python COMPONENT runtime)
+install(DIRECTORY python/mimic_analysis DESTINATION ${MIMIC_INSTALL_DATADIR}/python
+  COMPONENT runtime FILES_MATCHING PATTERN "*.py" PATTERN __pycache__ EXCLUDE)
 
 install(TARGETS mimic EXPORT mimicTargets
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} COMPONENT dev
@@ -57,7 +60,7 @@ set(CPACK_DEBIAN_PACKAGE_SECTION science)
 set(CPACK_DEBIAN_RUNTIME_PACKAGE_NAME mimic)
 set(CPACK_DEBIAN_RUNTIME_PACKAGE_SHLIBDEPS ON)
 # The analysis scripts' interpreter and modules.
-set(CPACK_DEBIAN_RUNTIME_PACKAGE_DEPENDS "python3, python3-numpy, python3-matplotlib")
+set(CPACK_DEBIAN_RUNTIME_PACKAGE_DEPENDS "python3, python3-numpy, python3-matplotlib, python3-opencv")
 set(CPACK_DEBIAN_DEV_PACKAGE_NAME mimic-dev)
 # Building against the static library needs its dependencies' development files.
 set(CPACK_DEBIAN_DEV_PACKAGE_DEPENDS

@@ -1,23 +1,32 @@
-# Python checks of what mimic writes: the CSV schemas, the mimic-synth
-# command line, and the benchmark sequences themselves. Everything runs under
-# ${MIMIC_PYTHON} (Debian's interpreter, the one that sees python3-numpy).
-# Paths are passed as arguments, never taken from the working directory.
+# The Python-run tests: the analysis package's (tests/analysis), the commands'
+# end to end (tests/e2e), both through pytest, and the benchmark sequences
+# checked and scored by the analysis commands themselves (check_sequence.py,
+# evaluate.py). Everything runs under ${MIMIC_PYTHON} (Debian's interpreter, the
+# one that sees python3-numpy, -matplotlib, -opencv and -pytest). Paths are
+# passed as arguments, never taken from the working directory.
 
 set(MIMIC_PY_DIR ${CMAKE_CURRENT_SOURCE_DIR})
+set(MIMIC_PYTEST_DIR ${PROJECT_SOURCE_DIR}/tests)
 set(MIMIC_DATA_DIR ${PROJECT_SOURCE_DIR}/data)
 # Later issues (tracking tests) reuse these folders through the fixtures below.
 set(MIMIC_SEQUENCE_DIR ${CMAKE_BINARY_DIR}/sequences)
 
-add_test(NAME python.mimic_csv
-  COMMAND ${MIMIC_PYTHON} ${MIMIC_PY_DIR}/test_mimic_csv.py
-          --tmp ${CMAKE_CURRENT_BINARY_DIR}/tmp/mimic_csv)
+# mimic_add_pytest(NAME FILE [OPTION=VALUE...]): ctest's NAME runs pytest on
+# tests/FILE with conftest.py's options (always --option=value: a separate
+# value would count as a path for pytest's rootdir). Its files go to
+# tmp/NAME here, removed when every test passed; no test collected (exit 5)
+# fails like any other non-zero exit.
+function(mimic_add_pytest name file)
+  add_test(NAME ${name}
+    COMMAND ${MIMIC_PYTHON} -m pytest -c ${MIMIC_PYTEST_DIR}/pytest.ini ${MIMIC_PYTEST_DIR}/${file}
+            --basetemp=${CMAKE_CURRENT_BINARY_DIR}/tmp/${name} ${ARGN})
+endfunction()
+
+mimic_add_pytest(python.mimic_csv analysis/test_csv_files.py)
 set_tests_properties(python.mimic_csv PROPERTIES TIMEOUT 60 LABELS python)
 
-add_test(NAME synth.cli
-  COMMAND ${MIMIC_PYTHON} ${MIMIC_PY_DIR}/test_synth_cli.py
-          --synth $<TARGET_FILE:mimic-synth>
-          --data ${MIMIC_DATA_DIR}
-          --tmp ${CMAKE_CURRENT_BINARY_DIR}/tmp/synth_cli)
+mimic_add_pytest(synth.cli e2e/test_synth_cli.py
+  --mimic-synth=$<TARGET_FILE:mimic-synth> --data=${MIMIC_DATA_DIR})
 set_tests_properties(synth.cli PROPERTIES TIMEOUT 300 LABELS "python;synth")
 
 # mimic_add_sequence(NAME FRAMES [check_sequence.py options...]):
@@ -44,9 +53,7 @@ mimic_add_sequence(wave_noisy 300)
 mimic_add_sequence(reach_hand 300)
 
 # evaluate.py (tracker output against ground truth) on a hand-made fixture.
-add_test(NAME python.evaluate
-  COMMAND ${MIMIC_PYTHON} ${MIMIC_PY_DIR}/test_evaluate.py
-          --tmp ${CMAKE_CURRENT_BINARY_DIR}/tmp/evaluate)
+mimic_add_pytest(python.evaluate analysis/test_evaluate.py)
 set_tests_properties(python.evaluate PROPERTIES TIMEOUT 60 LABELS python)
 
 # generate -> track -> evaluate. track.NAME runs mimic-track on the generated
@@ -77,76 +84,59 @@ mimic_add_tracking(reach_hand
   --max-mean shoulder=0.4 --max-mean elbow=0.55 --max-mean wrist=1.1 --max-mean fingertips=2.6)
 
 # mimic-track's command line on a short seed_arm sequence it generates itself.
-add_test(NAME track.cli
-  COMMAND ${MIMIC_PYTHON} ${MIMIC_PY_DIR}/test_track_cli.py
-          --track $<TARGET_FILE:mimic-track>
-          --synth $<TARGET_FILE:mimic-synth>
-          --data ${MIMIC_DATA_DIR}
-          --tmp ${CMAKE_CURRENT_BINARY_DIR}/tmp/track_cli)
+mimic_add_pytest(track.cli e2e/test_track_cli.py
+  --mimic-track=$<TARGET_FILE:mimic-track> --mimic-synth=$<TARGET_FILE:mimic-synth>
+  --data=${MIMIC_DATA_DIR})
 set_tests_properties(track.cli PROPERTIES TIMEOUT 300 LABELS "python;track")
 
 # plot.py and report.py on a hand-made fixture, then end to end on a short
 # seed_arm sequence it generates, tracks (with an overlay) and reports on.
-add_test(NAME python.plot_report
-  COMMAND ${MIMIC_PYTHON} ${MIMIC_PY_DIR}/test_plot_report.py
-          --tmp ${CMAKE_CURRENT_BINARY_DIR}/tmp/plot_report
-          --track $<TARGET_FILE:mimic-track>
-          --synth $<TARGET_FILE:mimic-synth>
-          --data ${MIMIC_DATA_DIR})
+mimic_add_pytest(python.plot_report analysis/test_plot_report.py
+  --mimic-track=$<TARGET_FILE:mimic-track> --mimic-synth=$<TARGET_FILE:mimic-synth>
+  --data=${MIMIC_DATA_DIR})
 set_tests_properties(python.plot_report PROPERTIES TIMEOUT 300 LABELS python)
 
 # mimic-track --send on loopback: every frame's command arrives in order, lost
 # and skipped frames hold the last good command; mimic-robot renders it.
-add_test(NAME robot.send_loopback
-  COMMAND ${MIMIC_PYTHON} ${MIMIC_PY_DIR}/test_send_loopback.py
-          --track $<TARGET_FILE:mimic-track> --robot-bin $<TARGET_FILE:mimic-robot>
-          --sequence ${MIMIC_SEQUENCE_DIR}/seed_arm --urdf ${MIMIC_DATA_DIR}/robots/mini_arm.urdf
-          --tmp ${CMAKE_CURRENT_BINARY_DIR}/tmp/send_loopback)
+mimic_add_pytest(robot.send_loopback e2e/test_send_loopback.py
+  --mimic-track=$<TARGET_FILE:mimic-track> --mimic-robot=$<TARGET_FILE:mimic-robot>
+  --sequence=${MIMIC_SEQUENCE_DIR}/seed_arm --data=${MIMIC_DATA_DIR})
 set_tests_properties(robot.send_loopback PROPERTIES
   FIXTURES_REQUIRED seed_arm_sequence TIMEOUT 300 LABELS "python;robot")
 
 # mimic-track on a fake camera playing seed_arm at 30 fps (as accurate as from
 # the files: track.seed_arm), drops and latency, every camera fault; and a real
-# camera when MIMIC_TEST_CAMERA names one (it says when it did not run).
-add_test(NAME live.cli
-  COMMAND ${MIMIC_PYTHON} ${MIMIC_PY_DIR}/test_live_cli.py
-          --fake $<TARGET_FILE:fake_camera_track> --track $<TARGET_FILE:mimic-track>
-          --sequence ${MIMIC_SEQUENCE_DIR}/seed_arm --files-track ${CMAKE_BINARY_DIR}/tracks/seed_arm
-          --evaluate ${MIMIC_PY_DIR}/evaluate.py
-          --tmp ${CMAKE_CURRENT_BINARY_DIR}/tmp/live_cli)
+# camera when MIMIC_TEST_CAMERA names one (skipped, and said so, when it does not).
+mimic_add_pytest(live.cli e2e/test_live_cli.py
+  --fake-camera-track=$<TARGET_FILE:fake_camera_track> --mimic-track=$<TARGET_FILE:mimic-track>
+  --sequence=${MIMIC_SEQUENCE_DIR}/seed_arm --files-track=${CMAKE_BINARY_DIR}/tracks/seed_arm)
 set_tests_properties(live.cli PROPERTIES
   FIXTURES_REQUIRED "seed_arm_sequence;seed_arm_track" TIMEOUT 300 LABELS "python;live")
 
 # --init-click and --show on a virtual display (Xvfb, xdotool): clicked joints
 # start tracking like a file with the same pixels; redo, undo, Esc; q ends --show.
-add_test(NAME live.windows
-  COMMAND ${MIMIC_PYTHON} ${MIMIC_PY_DIR}/test_live_windows.py
-          --fake $<TARGET_FILE:fake_camera_track> --sequence ${MIMIC_SEQUENCE_DIR}/seed_arm
-          --evaluate ${MIMIC_PY_DIR}/evaluate.py
-          --tmp ${CMAKE_CURRENT_BINARY_DIR}/tmp/live_windows)
+mimic_add_pytest(live.windows e2e/test_live_windows.py
+  --fake-camera-track=$<TARGET_FILE:fake_camera_track> --sequence=${MIMIC_SEQUENCE_DIR}/seed_arm)
 set_tests_properties(live.windows PROPERTIES
   FIXTURES_REQUIRED seed_arm_sequence TIMEOUT 300 LABELS "python;live")
 
 # A fresh clone stands alone: nothing refers to a folder outside the project.
-add_test(NAME standalone.no_outside_paths
-  COMMAND ${MIMIC_PYTHON} ${MIMIC_PY_DIR}/test_standalone.py --source ${PROJECT_SOURCE_DIR})
+mimic_add_pytest(standalone.no_outside_paths e2e/test_standalone.py
+  --source=${PROJECT_SOURCE_DIR})
 set_tests_properties(standalone.no_outside_paths PROPERTIES TIMEOUT 60 LABELS python)
 
 # cmake --install into a temporary prefix: the installed commands track from
 # an empty folder with the installed data, another project builds against the
 # installed library (tests/install_consumer), and cpack makes the .deb files.
-add_test(NAME install.package
-  COMMAND ${MIMIC_PYTHON} ${MIMIC_PY_DIR}/test_install.py
-          --build ${CMAKE_BINARY_DIR} --cmake ${CMAKE_COMMAND} --cpack ${CMAKE_CPACK_COMMAND}
-          --consumer ${PROJECT_SOURCE_DIR}/tests/install_consumer
-          --tmp ${CMAKE_CURRENT_BINARY_DIR}/tmp/install)
+mimic_add_pytest(install.package e2e/test_install.py
+  --build=${CMAKE_BINARY_DIR} --cmake=${CMAKE_COMMAND} --cpack=${CMAKE_CPACK_COMMAND}
+  --source=${PROJECT_SOURCE_DIR})
 set_tests_properties(install.package PROPERTIES TIMEOUT 900 LABELS "python;install")
 
 # mimic-calibrate on OpenCV's 13 chessboard photographs (opencv-doc), its command line and its
 # refusals, and live through a fake camera playing the photographs.
-add_test(NAME calibrate.cli
-  COMMAND ${MIMIC_PYTHON} ${MIMIC_PY_DIR}/test_calibrate_cli.py
-          --calibrate $<TARGET_FILE:mimic-calibrate> --fake $<TARGET_FILE:fake_camera_calibrate>
-          --images /usr/share/doc/opencv-doc/examples/data --data ${MIMIC_DATA_DIR}
-          --tmp ${CMAKE_CURRENT_BINARY_DIR}/tmp/calibrate_cli)
+mimic_add_pytest(calibrate.cli e2e/test_calibrate_cli.py
+  --mimic-calibrate=$<TARGET_FILE:mimic-calibrate>
+  --fake-camera-calibrate=$<TARGET_FILE:fake_camera_calibrate>
+  --opencv-images=/usr/share/doc/opencv-doc/examples/data --data=${MIMIC_DATA_DIR})
 set_tests_properties(calibrate.cli PROPERTIES TIMEOUT 300 LABELS "python;calibrate")

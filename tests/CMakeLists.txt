@@ -47,10 +47,10 @@ target_link_libraries(bench_capture PRIVATE mimic::mimic mimic_warnings benchmar
 add_test(NAME bench.capture COMMAND bench_capture --benchmark_min_time=0.002)
 # A benchmark that SkipWithError()s (a lost frame, a wrong format) does not change the exit code.
 set_tests_properties(bench.capture PROPERTIES FAIL_REGULAR_EXPRESSION "ERROR OCCURRED")
-# mimic-track on a fake camera, for python/test_live_cli.py.
+# mimic-track on a fake camera, for tests/e2e/test_live_cli.py.
 add_executable(fake_camera_track fake_camera_track.cc fake_v4l2_device.cc)
 target_link_libraries(fake_camera_track PRIVATE mimic_track_app mimic_warnings opencv_imgproc opencv_imgcodecs)
-# mimic-calibrate on a fake camera, for python/test_calibrate_cli.py.
+# mimic-calibrate on a fake camera, for tests/e2e/test_calibrate_cli.py.
 add_executable(fake_camera_calibrate fake_camera_calibrate.cc fake_v4l2_device.cc)
 target_link_libraries(fake_camera_calibrate PRIVATE mimic_calibrate_app mimic_warnings opencv_imgproc opencv_imgcodecs)
 # The C++ code follows .clang-format (Debian's clang-format; `clang-format -i FILE` fixes a file).

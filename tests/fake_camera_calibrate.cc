@@ -1,4 +1,4 @@
-// mimic-calibrate with a fake camera behind the V4L2 seam, for python/test_calibrate_cli.py: no
+// mimic-calibrate with a fake camera behind the V4L2 seam, for tests/e2e/test_calibrate_cli.py: no
 // camera exists on the test machines.
 //
 //   fake_camera_calibrate [--frames DIR] [--hold N] [--fps F] [--stop-after N] -- ARGS

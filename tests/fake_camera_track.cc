@@ -1,5 +1,5 @@
 // mimic-track with a fake camera behind the V4L2 seam, for the live tests
-// (python/test_live_cli.py): no camera exists on the test machines.
+// (tests/e2e/test_live_cli.py): no camera exists on the test machines.
 //
 //   fake_camera_track [FAKE OPTIONS] -- MIMIC-TRACK ARGUMENTS
 //

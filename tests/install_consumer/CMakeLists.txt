@@ -1,5 +1,5 @@
 # A project of someone else's that uses an installed mimic: built and run by
-# python/test_install.py against a copy installed in a temporary prefix.
+# tests/e2e/test_install.py against a copy installed in a temporary prefix.
 cmake_minimum_required(VERSION 3.20)
 project(mimic_consumer LANGUAGES CXX)
 set(CMAKE_CXX_STANDARD 17)

@@ -1,16 +1,11 @@
-#!/usr/bin/python3
 """A fresh clone stands alone: no file of the project refers to the folder
 that sits beside the developers' checkout (the parent folder's shared
 material), which a user's clone does not have. Everything the project needs
 lives in data/ with its licence.
-
-  test_standalone.py --source .
 """
 
-import argparse
 import os
 import re
-import sys
 
 # Spelled in two parts so that this file does not match itself.
 FORBIDDEN = re.compile(re.escape("../" + "shared") + r"\b")
@@ -37,16 +32,7 @@ def offending_lines(source):
     return found
 
 
-def main():
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--source", required=True, help="the project's source folder")
-    args = parser.parse_args()
-    found = offending_lines(os.path.abspath(args.source))
-    for path, number, line in found:
-        print(f"FAIL {path}:{number}: refers to a folder outside the project: {line}")
-    print(f"{len(found)} references to folders outside the project")
-    return 1 if found else 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())
+def test_no_file_refers_to_a_folder_outside_the_project(source_dir):
+    found = offending_lines(source_dir)
+    assert found == [], "files that refer to a folder outside the project:\n" + "\n".join(
+        f"{path}:{number}: {line}" for path, number, line in found)

@@ -1,45 +1,33 @@
-#!/usr/bin/python3
-"""Tests of plot.py and report.py on a hand-made fixture, and end to end.
+"""Tests of plot.py and report.py (mimic_analysis/plot.py, report.py) on a hand-made
+fixture, and end to end.
 
-  test_plot_report.py --tmp DIR [--track PATH/mimic-track --synth PATH/mimic-synth
-                      --data DATA_DIR] [unittest options, e.g. -v or a test name]
-
-The fixture (written to a fresh folder under DIR, removed when every test
-passed): a 30-frame tracker output of 3 joints whose estimate is the truth
-plus a constant 1, 2 and 3 mm (so the error table is known exactly), frame 12
+The fixture (written once for the module into pytest's temporary folder): a
+30-frame tracker output of 3 joints whose estimate is the truth plus a
+constant 1, 2 and 3 mm (so the error table is known exactly), frame 12
 skipped (no joints.csv row), frames 20 and 21 lost, robot_joints.csv with 4
 robot joints, and a sequence folder with ground truth and tiny 64x48 PNG
 frames written with matplotlib. Every figure is checked to be a PNG of
 exactly its figure size times the dpi (from the IHDR chunk) that is not a
-single colour. With --track and --synth (and --data), an 8-frame seed_arm
+single colour. With --mimic-track and --mimic-synth, an 8-frame seed_arm
 sequence is generated, tracked with an overlay and reported on as well.
 """
 
-import argparse
+import itertools
 import os
+import re
 import shutil
-import subprocess
 import sys
-import unittest
 
 import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.image  # noqa: E402
 import numpy as np  # noqa: E402
+import pytest  # noqa: E402
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-import cli_testing  # noqa: E402
-from cli_testing import output, read_text, png_size  # noqa: E402
-import plot  # noqa: E402
-import report  # noqa: E402
-
-HERE = os.path.dirname(os.path.abspath(__file__))
-PLOT = os.path.join(HERE, "plot.py")
-REPORT = os.path.join(HERE, "report.py")
-PYTHON = sys.executable
-TRACK = SYNTH = DATA = WORK = None  # set by main()
-TIMEOUT_S = 120
+from harness import case, output, read_text, run, write_text  # noqa: E402
+from mimic_analysis import plot, report  # noqa: E402
+from mimic_analysis.png import png_size  # noqa: E402
 
 FRAMES = 30
 SKIPPED = (12,)
@@ -67,17 +55,9 @@ def pixels(size_in, dpi):
     return int(size_in[0] * dpi), int(size_in[1] * dpi)
 
 
-def run(script, *args):
-    return subprocess.run([PYTHON, script, *map(str, args)], capture_output=True, text=True,
-                          timeout=TIMEOUT_S)
-
-
-
-
-def write_text(path, text):
-    os.makedirs(os.path.dirname(path), exist_ok=True)
-    with open(path, "w", encoding="utf-8", newline="\n") as stream:
-        stream.write(text)
+def run_script(script, *args):
+    """/usr/bin/python3 SCRIPT ARGS: the command as users run it."""
+    return run(sys.executable, script, *args)
 
 
 def truth_position(joint, frame):
@@ -152,52 +132,60 @@ def write_fixture(root):
     return track, seq
 
 
-class FigureChecks(unittest.TestCase):
+@pytest.fixture(scope="module")
+def fixture_folders(tmp_path_factory):
+    """(track_dir, sequence_dir) of the fixture, written once for the module."""
+    return write_fixture(str(tmp_path_factory.mktemp("fixture")))
+
+
+class FigureChecks:
     """Assertions on written figures."""
 
-    def assertSucceeded(self, result):
-        self.assertEqual(result.returncode, 0, f"exit {result.returncode}{output(result)}")
-        self.assertEqual(result.stderr, "", output(result))
+    def assert_succeeded(self, result):
+        assert result.returncode == 0, f"exit {result.returncode}{output(result)}"
+        assert result.stderr == "", output(result)
 
-    def assertFigure(self, path, size):
+    def assert_figure(self, path, size):
         """A PNG of exactly `size` pixels whose pixels are not all one colour."""
-        self.assertTrue(os.path.isfile(path), f"{path} not written")
-        self.assertEqual(png_size(path), size, path)
+        assert os.path.isfile(path), f"{path} not written"
+        assert png_size(path) == size, path
         image = matplotlib.image.imread(path)
-        self.assertEqual(image.shape[:2], (size[1], size[0]), path)
+        assert image.shape[:2] == (size[1], size[0]), path
         rgb = image[..., :3].reshape(-1, 3)
-        self.assertGreater(float(np.var(rgb)), 1e-3, f"{path}: (nearly) a single colour")
-        self.assertGreater(len(np.unique(rgb[::7], axis=0)), 10, f"{path}: too few colours")
+        assert float(np.var(rgb)) > 1e-3, f"{path}: (nearly) a single colour"
+        assert len(np.unique(rgb[::7], axis=0)) > 10, f"{path}: too few colours"
 
-    def assertPlots(self, out, names, dpi):
+    def assert_plots(self, out, names, dpi):
         for name in PLOT_NAMES:
             path = os.path.join(out, name + ".png")
             if name in names:
-                self.assertFigure(path, pixels(plot.FIGURE_SIZES[name], dpi))
+                self.assert_figure(path, pixels(plot.FIGURE_SIZES[name], dpi))
             else:
-                self.assertFalse(os.path.exists(path), f"{path} written")
+                assert not os.path.exists(path), f"{path} written"
 
-    def assertInputError(self, result, program, *fragments):
+    def assert_input_error(self, result, program, *fragments):
         """Exit 2, nothing on stdout, one line on stderr holding every fragment."""
-        self.assertEqual(result.returncode, 2, f"exit {result.returncode}{output(result)}")
-        self.assertEqual(result.stdout, "", output(result))
+        assert result.returncode == 2, f"exit {result.returncode}{output(result)}"
+        assert result.stdout == "", output(result)
         lines = result.stderr.splitlines()
-        self.assertEqual(len(lines), 1, output(result))
-        self.assertTrue(lines[0].startswith(f"{program}: error: "), output(result))
+        assert len(lines) == 1, output(result)
+        assert lines[0].startswith(f"{program}: error: "), output(result)
         for fragment in fragments:
-            self.assertIn(fragment, lines[0])
+            assert fragment in lines[0]
 
 
 class FixtureTest(FigureChecks):
-    @classmethod
-    def setUpClass(cls):
-        cls.root = os.path.join(WORK, "fixture")
-        cls.track, cls.seq = write_fixture(cls.root)
-        cls.cases = 0
+    @pytest.fixture(autouse=True)
+    def given(self, fixture_folders, analysis_scripts, tmp_path):
+        """The fixture, the scripts under test, and this test's folder."""
+        self.track, self.seq = fixture_folders
+        self.plot_py = os.path.join(analysis_scripts, "plot.py")
+        self.report_py = os.path.join(analysis_scripts, "report.py")
+        self.tmp_path, self.cases = tmp_path, itertools.count(1)
 
     def case_dir(self):
-        FixtureTest.cases += 1
-        path = os.path.join(WORK, f"case{FixtureTest.cases}")
+        """A new empty folder of this test's own."""
+        path = os.path.join(self.tmp_path, f"case{next(self.cases)}")
         os.makedirs(path)
         return path
 
@@ -221,28 +209,28 @@ class FixtureTest(FigureChecks):
 
     def test_plot_with_truth(self):
         out = os.path.join(self.case_dir(), "plots")
-        result = run(PLOT, self.track, "--truth", self.seq, "-o", out, "--dpi", 50)
-        self.assertSucceeded(result)
-        self.assertEqual(result.stdout.splitlines(),
-                         [os.path.join(out, n + ".png") for n in PLOT_NAMES])
-        self.assertPlots(out, PLOT_NAMES, 50)
+        result = run_script(self.plot_py, self.track, "--truth", self.seq, "-o", out, "--dpi", 50)
+        self.assert_succeeded(result)
+        assert result.stdout.splitlines() == [os.path.join(out, n + ".png") for n in PLOT_NAMES]
+        self.assert_plots(out, PLOT_NAMES, 50)
 
     def test_plot_without_truth_default_folder_and_dpi(self):
         track = self.track_copy()
-        result = run(PLOT, track)
-        self.assertSucceeded(result)
+        result = run_script(self.plot_py, track)
+        self.assert_succeeded(result)
         out = os.path.join(track, "plots")
         names = ("trajectories", "timing", "robot_joints")
-        self.assertEqual(result.stdout.splitlines(), [os.path.join(out, n + ".png") for n in names])
-        self.assertPlots(out, names, plot.DEFAULT_DPI)
-        self.assertEqual(png_size(os.path.join(out, "timing.png")),
-                         (int(10 * plot.DEFAULT_DPI), int(6.5 * plot.DEFAULT_DPI)))
+        assert result.stdout.splitlines() == [os.path.join(out, n + ".png") for n in names]
+        self.assert_plots(out, names, plot.DEFAULT_DPI)
+        assert png_size(os.path.join(out, "timing.png")) == \
+            (int(10 * plot.DEFAULT_DPI), int(6.5 * plot.DEFAULT_DPI))
 
     def test_plot_without_robot_joints(self):
         track = self.track_copy(without=("robot_joints.csv",))
         out = os.path.join(track, "figures")
-        self.assertSucceeded(run(PLOT, track, "--truth", self.seq, "-o", out, "--dpi", 30))
-        self.assertPlots(out, ("errors", "trajectories", "timing"), 30)
+        self.assert_succeeded(run_script(self.plot_py, track, "--truth", self.seq, "-o", out,
+                                         "--dpi", 30))
+        self.assert_plots(out, ("errors", "trajectories", "timing"), 30)
 
     def test_plot_bad_input(self):
         bad_stats = self.track_copy()
@@ -270,88 +258,91 @@ class FixtureTest(FigureChecks):
             "no such folder": ([os.path.join(no_truth, "absent")], ("absent", "joints.csv")),
         }
         for name, (args, fragments) in cases.items():
-            with self.subTest(name):
+            with case(name):
                 out = os.path.join(self.case_dir(), "out")
-                self.assertInputError(run(PLOT, *args, "-o", out), "plot", *fragments)
-                self.assertFalse(os.path.exists(out), "output folder made on bad input")
+                self.assert_input_error(run_script(self.plot_py, *args, "-o", out), "plot",
+                                        *fragments)
+                assert not os.path.exists(out), "output folder made on bad input"
 
     def test_plot_bad_command_line(self):
         for args in ([], [self.track, "--dpi", "0"], [self.track, "--bogus"]):
-            with self.subTest(args):
-                self.assertEqual(run(PLOT, *args).returncode, 2)
+            with case(args):
+                assert run_script(self.plot_py, *args).returncode == 2
 
     def test_help(self):
-        for script, options in ((PLOT, ("--truth", "-o", "--dpi")),
-                                (REPORT, ("--truth", "-o", "--frames", "--frames-dir"))):
-            with self.subTest(script):
-                result = run(script, "--help")
-                self.assertSucceeded(result)
+        for script, options in ((self.plot_py, ("--truth", "-o", "--dpi")),
+                                (self.report_py, ("--truth", "-o", "--frames", "--frames-dir"))):
+            with case(script):
+                result = run_script(script, "--help")
+                self.assert_succeeded(result)
                 for option in options:
-                    self.assertIn(option, result.stdout)
+                    assert option in result.stdout
 
     # ---- report.py ----------------------------------------------------------
 
     def test_report_with_truth(self):
         out = os.path.join(self.case_dir(), "report")
         dpi = 40
-        result = run(REPORT, self.track, "--truth", self.seq, "-o", out, "--dpi", dpi)
-        self.assertSucceeded(result)
+        result = run_script(self.report_py, self.track, "--truth", self.seq, "-o", out,
+                            "--dpi", dpi)
+        self.assert_succeeded(result)
         files = ["report.md"] + [n + ".png" for n in PLOT_NAMES] + ["strip.png", "report.png"]
-        self.assertEqual(result.stdout.splitlines(), [os.path.join(out, f) for f in files])
-        self.assertPlots(out, PLOT_NAMES, dpi)
-        self.assertFigure(os.path.join(out, "strip.png"), pixels(report.STRIP_SIZE, dpi))
-        self.assertFigure(os.path.join(out, "report.png"), pixels(report.SHEET_SIZE, dpi))
+        assert result.stdout.splitlines() == [os.path.join(out, f) for f in files]
+        self.assert_plots(out, PLOT_NAMES, dpi)
+        self.assert_figure(os.path.join(out, "strip.png"), pixels(report.STRIP_SIZE, dpi))
+        self.assert_figure(os.path.join(out, "report.png"), pixels(report.SHEET_SIZE, dpi))
 
         md = read_text(os.path.join(out, "report.md"))
         for row in TABLE_ROWS:
-            self.assertIn(row, md)
-        self.assertIn(f"frames: {FRAMES - len(SKIPPED)} evaluated of {FRAMES} in the ground "
-                      f"truth, 0 missing, {len(SKIPPED)} skipped; {len(LOST)} lost", md)
+            assert row in md
+        assert (f"frames: {FRAMES - len(SKIPPED)} evaluated of {FRAMES} in the ground "
+                f"truth, 0 missing, {len(SKIPPED)} skipped; {len(LOST)} lost") in md
         for step, value in expected_medians().items():
-            self.assertIn(f"| {step} | {value:.2f} |", md)
-        self.assertIn(f"{FRAMES} frames in stats.csv: {FRAMES - 3} ok, 2 lost, 1 skipped", md)
-        self.assertIn("frame 20 lost: residual RMS 35.2 above 30", md)
+            assert f"| {step} | {value:.2f} |" in md
+        assert f"{FRAMES} frames in stats.csv: {FRAMES - 3} ok, 2 lost, 1 skipped" in md
+        assert "frame 20 lost: residual RMS 35.2 above 30" in md
         for f in files[1:]:
-            self.assertIn(f"]({f})", md)
+            assert f"]({f})" in md
         # 6 evenly spaced of the 29 frames with a joints.csv row and an image.
-        self.assertIn("Frames 0, 6, 11, 18, 23, 29: the sequence's frames", md)
+        assert "Frames 0, 6, 11, 18, 23, 29: the sequence's frames" in md
         # The sequence's frames, not an overlay: no magenta in the strip.
-        self.assertFalse(self.has_magenta(os.path.join(out, "strip.png")))
+        assert not self.has_magenta(os.path.join(out, "strip.png"))
 
     def test_report_overlay_and_frames(self):
         track = self.track_copy(overlay=True)
         out = os.path.join(self.case_dir(), "r")
-        result = run(REPORT, track, "--truth", self.seq, "-o", out, "--frames", "3,5,21",
-                     "--dpi", 30)
-        self.assertSucceeded(result)
+        result = run_script(self.report_py, track, "--truth", self.seq, "-o", out,
+                            "--frames", "3,5,21",
+                            "--dpi", 30)
+        self.assert_succeeded(result)
         md = read_text(os.path.join(out, "report.md"))
-        self.assertIn("Frames 3, 5, 21: the tracker's overlay images", md)
+        assert "Frames 3, 5, 21: the tracker's overlay images" in md
         strip = os.path.join(out, "strip.png")
-        self.assertFigure(strip, pixels(report.STRIP_SIZE, 30))
-        self.assertTrue(self.has_magenta(strip), "the overlay images are not in the strip")
+        self.assert_figure(strip, pixels(report.STRIP_SIZE, 30))
+        assert self.has_magenta(strip), "the overlay images are not in the strip"
 
     def test_report_without_truth(self):
         track = self.track_copy(without=("robot_joints.csv",))
-        result = run(REPORT, track, "--dpi", 30)
-        self.assertSucceeded(result)
+        result = run_script(self.report_py, track, "--dpi", 30)
+        self.assert_succeeded(result)
         out = os.path.join(track, "report")
         md = read_text(os.path.join(out, "report.md"))
-        self.assertIn("No ground truth", md)
-        self.assertIn("No frames to show", md)
-        self.assertNotIn("(errors.png)", md)
-        self.assertNotIn("(strip.png)", md)
-        self.assertIn("(report.png)", md)
-        self.assertPlots(out, ("trajectories", "timing"), 30)
-        self.assertFalse(os.path.exists(os.path.join(out, "strip.png")))
-        self.assertFigure(os.path.join(out, "report.png"), pixels(report.SHEET_SIZE, 30))
+        assert "No ground truth" in md
+        assert "No frames to show" in md
+        assert "(errors.png)" not in md
+        assert "(strip.png)" not in md
+        assert "(report.png)" in md
+        self.assert_plots(out, ("trajectories", "timing"), 30)
+        assert not os.path.exists(os.path.join(out, "strip.png"))
+        self.assert_figure(os.path.join(out, "report.png"), pixels(report.SHEET_SIZE, 30))
 
         # The sequence's frames from --frames-dir instead.
         out = os.path.join(self.case_dir(), "r")
-        result = run(REPORT, track, "--frames-dir", os.path.join(self.seq, "frames"), "-o", out,
-                     "--dpi", 30)
-        self.assertSucceeded(result)
-        self.assertFigure(os.path.join(out, "strip.png"), pixels(report.STRIP_SIZE, 30))
-        self.assertIn("(strip.png)", read_text(os.path.join(out, "report.md")))
+        result = run_script(self.report_py, track, "--frames-dir", os.path.join(self.seq, "frames"),
+                            "-o", out, "--dpi", 30)
+        self.assert_succeeded(result)
+        self.assert_figure(os.path.join(out, "strip.png"), pixels(report.STRIP_SIZE, 30))
+        assert "(strip.png)" in read_text(os.path.join(out, "report.md"))
 
     def test_report_bad_input(self):
         bad_stats = self.track_copy()
@@ -375,20 +366,21 @@ class FixtureTest(FigureChecks):
                                       ("000040.png", "no such image")),
         }
         for name, (args, fragments) in cases.items():
-            with self.subTest(name):
+            with case(name):
                 out = os.path.join(self.case_dir(), "out")
-                self.assertInputError(run(REPORT, *args, "-o", out), "report", *fragments)
-                self.assertFalse(os.path.exists(out), "output folder made on bad input")
+                self.assert_input_error(run_script(self.report_py, *args, "-o", out), "report",
+                                        *fragments)
+                assert not os.path.exists(out), "output folder made on bad input"
         for frames in ("1,x", "1,1", ",".join(str(i) for i in range(13))):
-            with self.subTest(frames=frames):
-                self.assertEqual(run(REPORT, self.track, "--frames", frames).returncode, 2)
+            with case(frames=frames):
+                assert run_script(self.report_py, self.track, "--frames", frames).returncode == 2
 
     # ---- helpers ------------------------------------------------------------
 
     def test_evenly_spaced(self):
-        self.assertEqual(report.evenly_spaced(list(range(11))), [0, 2, 4, 6, 8, 10])
-        self.assertEqual(report.evenly_spaced([3, 9]), [3, 9])
-        self.assertEqual(report.evenly_spaced([]), [])
+        assert report.evenly_spaced(list(range(11))) == [0, 2, 4, 6, 8, 10]
+        assert report.evenly_spaced([3, 9]) == [3, 9]
+        assert report.evenly_spaced([]) == []
 
     def test_gapped(self):
         x, y = plot._gapped(np.array([0, 1, 3]), np.array([1.0, 2.0, 3.0]))
@@ -404,57 +396,34 @@ class FixtureTest(FigureChecks):
 class EndToEndTest(FigureChecks):
     """mimic-synth -> mimic-track --overlay -> report.py on an 8-frame seed_arm."""
 
-    def setUp(self):
-        if TRACK is None:
-            self.skipTest("needs --track and --synth")
+    @pytest.fixture
+    def commands(self, request):
+        """(mimic-synth, mimic-track), or the test skipped when ctest gave neither."""
+        if not (request.config.getoption("--mimic-synth")
+                and request.config.getoption("--mimic-track")):
+            pytest.skip("needs --mimic-synth and --mimic-track")
+        return request.getfixturevalue("mimic_synth"), request.getfixturevalue("mimic_track")
 
-    def test_report_on_a_tracked_sequence(self):
-        seq, out = os.path.join(WORK, "e2e", "seq"), os.path.join(WORK, "e2e", "track")
-        for command in ([SYNTH, os.path.join(DATA, "scenarios", "seed_arm.yaml"), "-o", seq,
+    def test_report_on_a_tracked_sequence(self, commands, data_dir, analysis_scripts, tmp_path):
+        synth, track = commands
+        seq, out = os.path.join(tmp_path, "seq"), os.path.join(tmp_path, "track")
+        for command in ([synth, os.path.join(data_dir, "scenarios", "seed_arm.yaml"), "-o", seq,
                          "--frames", "8", "--quiet"],
-                        [TRACK, seq, "-o", out, "--overlay", os.path.join(out, "overlay") + "/",
+                        [track, seq, "-o", out, "--overlay", os.path.join(out, "overlay") + "/",
                          "--quiet"]):
-            result = subprocess.run(command, capture_output=True, text=True, timeout=TIMEOUT_S)
-            self.assertEqual(result.returncode, 0, f"{command}{output(result)}")
-        result = run(REPORT, out, "--truth", seq)
-        self.assertSucceeded(result)
+            result = run(*command)
+            assert result.returncode == 0, f"{command}{output(result)}"
+        result = run_script(os.path.join(analysis_scripts, "report.py"), out, "--truth", seq)
+        self.assert_succeeded(result)
         folder = os.path.join(out, "report")
         dpi = plot.DEFAULT_DPI
-        self.assertPlots(folder, ("errors", "trajectories", "timing"), dpi)
-        self.assertFigure(os.path.join(folder, "strip.png"), pixels(report.STRIP_SIZE, dpi))
-        self.assertFigure(os.path.join(folder, "report.png"), pixels(report.SHEET_SIZE, dpi))
+        self.assert_plots(folder, ("errors", "trajectories", "timing"), dpi)
+        self.assert_figure(os.path.join(folder, "strip.png"), pixels(report.STRIP_SIZE, dpi))
+        self.assert_figure(os.path.join(folder, "report.png"), pixels(report.SHEET_SIZE, dpi))
         md = read_text(os.path.join(folder, "report.md"))
         for joint in ("shoulder", "elbow", "wrist"):
-            self.assertRegex(md, rf"\| {joint} \| \d+\.\d{{3}} \|")
-        self.assertIn("frames: 8 evaluated of 8 in the ground truth", md)
-        self.assertIn("Frames 0, 1, 3, 4, 6, 7: the tracker's overlay images", md)
-        self.assertIn("| per frame |", md)
+            assert re.search(rf"\| {joint} \| \d+\.\d{{3}} \|", md)
+        assert "frames: 8 evaluated of 8 in the ground truth" in md
+        assert "Frames 0, 1, 3, 4, 6, 7: the tracker's overlay images" in md
+        assert "| per frame |" in md
 
-
-def main():
-    global TRACK, SYNTH, DATA, WORK
-    parser = argparse.ArgumentParser(description="Tests of plot.py and report.py.",
-                                     epilog="Further arguments go to unittest "
-                                            "(e.g. -v, a test name).")
-    parser.add_argument("--tmp", required=True, metavar="DIR", help="where to write test files")
-    parser.add_argument("--track", metavar="PATH", help="the mimic-track binary (end to end)")
-    parser.add_argument("--synth", metavar="PATH", help="the mimic-synth binary (end to end)")
-    parser.add_argument("--data", metavar="DIR", help="the project's data/ folder "
-                                                      "(default: ../data beside this script)")
-    args, rest = parser.parse_known_args()
-    if bool(args.track) != bool(args.synth):
-        parser.error("--track and --synth go together")
-    if args.track:
-        TRACK, SYNTH = os.path.abspath(args.track), os.path.abspath(args.synth)
-        DATA = os.path.abspath(args.data or os.path.join(HERE, "..", "data"))
-        for option, path in (("--track", TRACK), ("--synth", SYNTH)):
-            if not os.access(path, os.X_OK):
-                parser.error(f"{option} {path}: not an executable")
-        if not os.path.isfile(os.path.join(DATA, "scenarios", "seed_arm.yaml")):
-            parser.error(f"--data {DATA}: has no scenarios/seed_arm.yaml")
-    WORK = cli_testing.make_work_dir(args.tmp)
-    return cli_testing.run_unittests(WORK, rest)
-
-
-if __name__ == "__main__":
-    sys.exit(main())

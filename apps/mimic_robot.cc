@@ -7,10 +7,8 @@
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
-#include <fstream>
 #include <memory>
 #include <opencv2/highgui.hpp>
-#include <sstream>
 #include <string>
 
 #include "mimic/command_stream.h"
@@ -46,37 +44,6 @@ extern "C" void OnSignal(int) { g_stop = true; }
 int UsageError(const std::string& message) {
   std::fprintf(stderr, "mimic-robot: %s\n%s", message.c_str(), kUsage);
   return 2;
-}
-
-// robot_joints.csv: frame,joint,angle, grouped by frame.
-std::vector<std::pair<int, mimic::Posture>> ReadPostures(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw mimic::Error(path + ": cannot be read");
-  std::string line;
-  std::getline(in, line);
-  if (line.rfind("frame,joint,angle", 0) != 0) {
-    throw mimic::Error(path + ": line 1: expected the header frame,joint,angle");
-  }
-  std::vector<std::pair<int, mimic::Posture>> postures;
-  int number = 1;
-  while (std::getline(in, line)) {
-    ++number;
-    if (line.empty()) continue;
-    std::stringstream fields(line);
-    std::string frame, joint, angle;
-    std::getline(fields, frame, ',');
-    std::getline(fields, joint, ',');
-    std::getline(fields, angle, ',');
-    char* end = nullptr;
-    const long k = std::strtol(frame.c_str(), &end, 10);
-    const double a = std::strtod(angle.c_str(), nullptr);
-    if (*end != '\0' || joint.empty() || !std::isfinite(a)) {
-      throw mimic::Error(path + ": line " + std::to_string(number) + ": malformed row");
-    }
-    if (postures.empty() || postures.back().first != k) postures.push_back({int(k), {}});
-    postures.back().second[joint] = a;
-  }
-  return postures;
 }
 
 }  // namespace
@@ -156,7 +123,7 @@ int main(int argc, char** argv) {
       ++rendered;
     };
     if (!csv.empty()) {
-      for (const auto& [frame, posture] : ReadPostures(csv)) {
+      for (const auto& [frame, posture] : mimic::ReadRobotJoints(csv)) {
         if (g_stop || (max_frames > 0 && rendered >= max_frames)) break;
         draw(posture, "frame " + std::to_string(frame));
       }

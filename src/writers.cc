@@ -1,13 +1,17 @@
 #include "mimic/writers.h"
 
+#include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
+#include <sstream>
 
 #include "mimic/csv_columns.h"
 #include "mimic/error.h"
+#include "text_format.h"
 
 namespace mimic {
 namespace fs = std::filesystem;
@@ -21,12 +25,6 @@ static_assert(CsvColumns("joints.csv") && CsvColumns("motion.csv") && CsvColumns
               "data/csv_columns.txt lacks a file the tracker writes");
 
 namespace {
-
-std::string Fmt(double value) {
-  char buffer[32];
-  std::snprintf(buffer, sizeof buffer, "%.9g", value);
-  return buffer;
-}
 
 void Open(std::ofstream* out, const std::string& path, const char* header) {
   out->open(path, std::ios::out | std::ios::trunc);
@@ -61,19 +59,22 @@ void TrackWriter::Write(const FrameEstimate& e) {
   for (const JointPosition& j : e.joints) {
     const Eigen::Vector3d& p = j.position_in_cam;
     const Eigen::Vector2d uv = p.z() > 0 ? camera_.Project(p) : Eigen::Vector2d(NAN, NAN);
-    joints_ << k << ',' << j.name << ',' << Fmt(p.x()) << ',' << Fmt(p.y()) << ',' << Fmt(p.z())
-            << ',' << Fmt(uv.x()) << ',' << Fmt(uv.y()) << '\n';
+    joints_ << k << ',' << j.name << ',' << FormatCsvNumber(p.x()) << ',' << FormatCsvNumber(p.y())
+            << ',' << FormatCsvNumber(p.z()) << ',' << FormatCsvNumber(uv.x()) << ','
+            << FormatCsvNumber(uv.y()) << '\n';
   }
   for (size_t l = 0; l < model_.links.size(); ++l) {
     const LinkMotion& m = e.motion[l];
-    motion_ << k << ',' << model_.links[l].name << ',' << Fmt(m.translation.x()) << ','
-            << Fmt(m.translation.y()) << ',' << Fmt(m.translation.z()) << ',' << Fmt(m.rotation.x())
-            << ',' << Fmt(m.rotation.y()) << ',' << Fmt(m.rotation.z()) << '\n';
+    motion_ << k << ',' << model_.links[l].name << ',' << FormatCsvNumber(m.translation.x()) << ','
+            << FormatCsvNumber(m.translation.y()) << ',' << FormatCsvNumber(m.translation.z())
+            << ',' << FormatCsvNumber(m.rotation.x()) << ',' << FormatCsvNumber(m.rotation.y())
+            << ',' << FormatCsvNumber(m.rotation.z()) << '\n';
     const Rigid3d& t = e.pose.cam_from_link[l];
     const Eigen::Vector3d r = t.RotationVector();
-    poses_ << k << ',' << model_.links[l].name << ',' << Fmt(t.translation.x()) << ','
-           << Fmt(t.translation.y()) << ',' << Fmt(t.translation.z()) << ',' << Fmt(r.x()) << ','
-           << Fmt(r.y()) << ',' << Fmt(r.z()) << '\n';
+    poses_ << k << ',' << model_.links[l].name << ',' << FormatCsvNumber(t.translation.x()) << ','
+           << FormatCsvNumber(t.translation.y()) << ',' << FormatCsvNumber(t.translation.z()) << ','
+           << FormatCsvNumber(r.x()) << ',' << FormatCsvNumber(r.y()) << ','
+           << FormatCsvNumber(r.z()) << '\n';
   }
   char timing[160];
   std::snprintf(timing, sizeof timing, "%.3f,%.3f,%.3f,%.3f,%d,%d,%.4f", e.ms_total, e.ms_pyramid,
@@ -81,8 +82,8 @@ void TrackWriter::Write(const FrameEstimate& e) {
   char capture[96];
   std::snprintf(capture, sizeof capture, "%.6f,%.3f,%d", e.capture_time, e.latency_ms,
                 e.dropped_before);
-  stats_ << k << ',' << TrackStatusName(e.status) << ',' << Fmt(e.timestamp) << ',' << timing << ','
-         << capture << ',' << CsvField(e.message) << '\n';
+  stats_ << k << ',' << TrackStatusName(e.status) << ',' << FormatCsvNumber(e.timestamp) << ','
+         << timing << ',' << capture << ',' << CsvField(e.message) << '\n';
   // Every frame complete on disk before the next one starts.
   joints_.flush();
   motion_.flush();
@@ -97,9 +98,40 @@ RobotJointsWriter::RobotJointsWriter(const std::string& dir) : path_(dir + "/rob
 
 void RobotJointsWriter::Write(int frame, const std::map<std::string, double>& posture) {
   for (const auto& [joint, angle] : posture)
-    out_ << frame << ',' << joint << ',' << Fmt(angle) << '\n';
+    out_ << frame << ',' << joint << ',' << FormatCsvNumber(angle) << '\n';
   out_.flush();
   if (!out_) throw Error(path_ + ": writing failed");
+}
+
+std::vector<std::pair<int, std::map<std::string, double>>> ReadRobotJoints(
+    const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw Error(path + ": cannot be read");
+  const std::string header = CsvColumns("robot_joints.csv");
+  std::string line;
+  std::getline(in, line);
+  if (line.rfind(header, 0) != 0) throw Error(path + ": line 1: expected the header " + header);
+  std::vector<std::pair<int, std::map<std::string, double>>> postures;
+  int number = 1;
+  while (std::getline(in, line)) {
+    ++number;
+    if (line.empty()) continue;
+    std::stringstream fields(line);
+    std::string frame, joint, angle;
+    std::getline(fields, frame, ',');
+    std::getline(fields, joint, ',');
+    std::getline(fields, angle, ',');
+    char* end = nullptr;
+    const long k = std::strtol(frame.c_str(), &end, 10);
+    const double a = std::strtod(angle.c_str(), nullptr);
+    if (frame.empty() || *end != '\0' || joint.empty() || !std::isfinite(a)) {
+      throw Error(path + ": line " + std::to_string(number) + ": malformed row");
+    }
+    if (postures.empty() || postures.back().first != k)
+      postures.push_back({static_cast<int>(k), {}});
+    postures.back().second[joint] = a;
+  }
+  return postures;
 }
 
 cv::Mat DrawOverlay(const cv::Mat& frame, const Model& model, const Camera& camera,

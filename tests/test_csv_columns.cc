@@ -6,8 +6,10 @@
 #include <fstream>
 #include <map>
 #include <regex>
+#include <string>
 
 #include "mimic/csv_columns.h"
+#include "mimic/error.h"
 #include "mimic/writers.h"
 
 namespace mimic {
@@ -63,6 +65,38 @@ TEST(CsvColumns, WritersWriteTheDefinedHeaders) {
        {"joints.csv", "motion.csv", "poses.csv", "stats.csv", "robot_joints.csv"}) {
     EXPECT_EQ(FirstLine(dir + "/" + file), defined.at(file)) << file;
   }
+}
+
+TEST(RobotJoints, ReadBackWhatTheWriterWrote) {
+  const std::string dir = std::string(MIMIC_TEST_TMP_DIR) + "/robot_joints";
+  std::filesystem::create_directories(dir);
+  {
+    RobotJointsWriter writer(dir);
+    writer.Write(3, {{"right/j0", 0.25}, {"right/j1", -1.5}});
+    writer.Write(4, {{"right/j0", 0.125}, {"right/j1", 1e-9}});
+  }
+  const auto postures = ReadRobotJoints(dir + "/robot_joints.csv");
+  ASSERT_EQ(postures.size(), 2u);
+  EXPECT_EQ(postures[0].first, 3);
+  EXPECT_EQ(postures[1].first, 4);
+  EXPECT_EQ(postures[0].second.at("right/j1"), -1.5);
+  EXPECT_EQ(postures[1].second.at("right/j1"), 1e-9);
+
+  const std::string bad = dir + "/bad.csv";
+  auto refused = [&](const std::string& text) {
+    std::ofstream(bad) << text;
+    try {
+      ReadRobotJoints(bad);
+    } catch (const Error& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_EQ(refused("frame,angle\n"), bad + ": line 1: expected the header frame,joint,angle");
+  EXPECT_EQ(refused("frame,joint,angle\n0,right/j0,0.5\nx,right/j0,0.5\n"),
+            bad + ": line 3: malformed row");
+  EXPECT_EQ(refused("frame,joint,angle\n0,right/j0,nan\n"), bad + ": line 2: malformed row");
+  EXPECT_EQ(refused("frame,joint,angle\n,right/j0,1\n"), bad + ": line 2: malformed row");
 }
 
 }  // namespace

@@ -10,6 +10,8 @@
 #include <memory>
 #include <opencv2/core.hpp>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "mimic/camera.h"
 #include "mimic/model.h"
@@ -49,6 +51,12 @@ class RobotJointsWriter {
   std::string path_;
   std::ofstream out_;
 };
+
+// Reads a robot_joints.csv as RobotJointsWriter writes it: (frame, joint ->
+// angle) in file order, one entry per frame. Throws mimic::Error naming the
+// file and the line when the header is not data/csv_columns.txt's or a row
+// is malformed.
+std::vector<std::pair<int, std::map<std::string, double>>> ReadRobotJoints(const std::string& path);
 
 // Draws the model at a pose over a frame: each link's outline in its own
 // colour, the bones between joints, the joints, and the frame's status.

@@ -1,5 +1,4 @@
-// mimic-calibrate: a camera calibration from chessboard views, in the file mimic-track reads
-// (calibrate_app.cc).
-#include "calibrate_app.h"
+// mimic-calibrate: a camera calibration from chessboard views (src/commands/calibrate_command.cc).
+#include "mimic/commands/commands.h"
 
-int main(int argc, char** argv) { return mimic::RunCalibrate(argc, argv); }
+int main(int argc, char** argv) { return mimic::RunCalibrateCommand(argc, argv); }

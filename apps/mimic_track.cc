@@ -1,4 +1,4 @@
-// mimic-track: the tracker on files or a live camera (track_app.cc).
-#include "track_app.h"
+// mimic-track: the tracker on files or a live camera (src/commands/track_command.cc).
+#include "mimic/commands/commands.h"
 
-int main(int argc, char** argv) { return mimic::RunTrack(argc, argv); }
+int main(int argc, char** argv) { return mimic::RunTrackCommand(argc, argv); }

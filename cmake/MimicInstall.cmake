@@ -8,7 +8,11 @@ include(CMakePackageConfigHelpers)
 set(MIMIC_INSTALL_DATADIR ${CMAKE_INSTALL_DATADIR}/mimic)
 set(MIMIC_INSTALL_CMAKEDIR ${CMAKE_INSTALL_LIBDIR}/cmake/mimic)
 
-install(TARGETS mimic-synth mimic-track mimic-robot mimic-calibrate
+set(mimic_commands mimic-synth mimic-track mimic-calibrate)
+if(MIMIC_WITH_ROBOT)
+  list(APPEND mimic_commands mimic-robot)
+endif()
+install(TARGETS ${mimic_commands}
   RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT runtime)
 
 install(DIRECTORY data/ DESTINATION ${MIMIC_INSTALL_DATADIR} COMPONENT runtime
@@ -21,7 +25,7 @@ install(PROGRAMS
 install(DIRECTORY python/mimic_analysis DESTINATION ${MIMIC_INSTALL_DATADIR}/python
   COMPONENT runtime FILES_MATCHING PATTERN "*.py" PATTERN __pycache__ EXCLUDE)
 
-install(TARGETS mimic EXPORT mimicTargets
+install(TARGETS mimic ${MIMIC_MODULES} EXPORT mimicTargets
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} COMPONENT dev
   INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 install(DIRECTORY include/mimic ${CMAKE_CURRENT_BINARY_DIR}/generated/mimic
@@ -65,7 +69,7 @@ set(CPACK_DEBIAN_DEV_PACKAGE_NAME mimic-dev)
 # Building against the static library needs its dependencies' development files.
 set(CPACK_DEBIAN_DEV_PACKAGE_DEPENDS
   "mimic (= ${PROJECT_VERSION}), cmake, pkg-config, libeigen3-dev, libopencv-dev, libceres-dev, \
-libassimp-dev, liburdfdom-dev, libv4l-dev")
+libassimp-dev, liburdfdom-dev, libv4l-dev, libcli11-dev")
 set(CPACK_COMPONENT_RUNTIME_DESCRIPTION "mimic's commands, bundled data and analysis scripts")
 set(CPACK_COMPONENT_DEV_DESCRIPTION "mimic's static library, headers and CMake package")
 include(CPack)

@@ -125,6 +125,11 @@ mimic_add_pytest(standalone.no_outside_paths e2e/test_standalone.py
   --source=${PROJECT_SOURCE_DIR})
 set_tests_properties(standalone.no_outside_paths PROPERTIES TIMEOUT 60 LABELS python)
 
+# The module folders keep their dependency direction (src/CMakeLists.txt).
+mimic_add_pytest(structure.module_dependencies e2e/test_module_dependencies.py
+  --source=${PROJECT_SOURCE_DIR})
+set_tests_properties(structure.module_dependencies PROPERTIES TIMEOUT 60 LABELS python)
+
 # cmake --install into a temporary prefix: the installed commands track from
 # an empty folder with the installed data, another project builds against the
 # installed library (tests/install_consumer), and cpack makes the .deb files.

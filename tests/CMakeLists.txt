@@ -13,7 +13,7 @@ function(mimic_add_test name)
   target_link_libraries(${name} PRIVATE mimic::mimic mimic_warnings GTest::gtest_main ${ARGN})
   target_compile_definitions(${name} PRIVATE ${MIMIC_TEST_DEFINITIONS})
   # Internal headers (e.g. the autodiff residual that checks the analytic one).
-  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/src)
+  target_link_libraries(${name} PRIVATE mimic_internal)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60)
 endfunction()
 
@@ -49,10 +49,10 @@ add_test(NAME bench.capture COMMAND bench_capture --benchmark_min_time=0.002)
 set_tests_properties(bench.capture PROPERTIES FAIL_REGULAR_EXPRESSION "ERROR OCCURRED")
 # mimic-track on a fake camera, for tests/e2e/test_live_cli.py.
 add_executable(fake_camera_track fake_camera_track.cc fake_v4l2_device.cc)
-target_link_libraries(fake_camera_track PRIVATE mimic_track_app mimic_warnings opencv_imgproc opencv_imgcodecs)
+target_link_libraries(fake_camera_track PRIVATE mimic::commands mimic_warnings opencv_imgproc opencv_imgcodecs)
 # mimic-calibrate on a fake camera, for tests/e2e/test_calibrate_cli.py.
 add_executable(fake_camera_calibrate fake_camera_calibrate.cc fake_v4l2_device.cc)
-target_link_libraries(fake_camera_calibrate PRIVATE mimic_calibrate_app mimic_warnings opencv_imgproc opencv_imgcodecs)
+target_link_libraries(fake_camera_calibrate PRIVATE mimic::commands mimic_warnings opencv_imgproc opencv_imgcodecs)
 # The C++ code follows .clang-format (Debian's clang-format; `clang-format -i FILE` fixes a file).
 find_program(MIMIC_CLANG_FORMAT clang-format REQUIRED)
 file(GLOB_RECURSE mimic_cxx_files CONFIGURE_DEPENDS

@@ -35,9 +35,9 @@
 #include <vector>
 
 #include "fake_v4l2_device.h"
-#include "mimic/frame_source.h"
-#include "mimic/live_source.h"
-#include "mimic/v4l2_camera.h"
+#include "mimic/io/frame_source.h"
+#include "mimic/io/live_source.h"
+#include "mimic/io/v4l2_camera.h"
 
 namespace mimic {
 namespace {

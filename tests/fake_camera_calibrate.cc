@@ -13,10 +13,10 @@
 #include <string>
 #include <vector>
 
-#include "calibrate_app.h"
 #include "fake_v4l2_device.h"
-#include "mimic/error.h"
-#include "mimic/frame_source.h"
+#include "mimic/commands/commands.h"
+#include "mimic/core/error.h"
+#include "mimic/io/frame_source.h"
 
 namespace {
 
@@ -78,7 +78,7 @@ int main(int argc, char** argv) {
   }
   for (const cv::Mat& image : images) config.frames.insert(config.frames.end(), hold, image);
 
-  mimic::CalibrateHooks hooks;
+  mimic::CameraHooks hooks;
   hooks.device = std::make_shared<mimic::testing::FakeV4l2Device>(config);
   const std::string path = config.path;
   hooks.is_camera = [path](const std::string& source) {
@@ -86,5 +86,6 @@ int main(int argc, char** argv) {
   };
   std::vector<char*> calibrate_argv = {argv[0]};
   for (; i < argc; ++i) calibrate_argv.push_back(argv[i]);
-  return mimic::RunCalibrate(static_cast<int>(calibrate_argv.size()), calibrate_argv.data(), hooks);
+  return mimic::RunCalibrateCommand(static_cast<int>(calibrate_argv.size()), calibrate_argv.data(),
+                                    hooks);
 }

@@ -15,9 +15,9 @@
 #include <vector>
 
 #include "fake_v4l2_device.h"
-#include "mimic/error.h"
-#include "mimic/frame_source.h"
-#include "track_app.h"
+#include "mimic/commands/commands.h"
+#include "mimic/core/error.h"
+#include "mimic/io/frame_source.h"
 
 namespace {
 
@@ -124,7 +124,7 @@ int main(int argc, char** argv) {
     config.height = config.frames[0].rows;
   }
 
-  mimic::TrackHooks hooks;
+  mimic::CameraHooks hooks;
   hooks.device = std::make_shared<mimic::testing::FakeV4l2Device>(config);
   const std::string path = config.path;
   hooks.camera_paths = [path, no_cameras] {
@@ -136,5 +136,5 @@ int main(int argc, char** argv) {
   };
   std::vector<char*> track_argv = {argv[0]};
   for (; i < argc; ++i) track_argv.push_back(argv[i]);
-  return mimic::RunTrack(static_cast<int>(track_argv.size()), track_argv.data(), hooks);
+  return mimic::RunTrackCommand(static_cast<int>(track_argv.size()), track_argv.data(), hooks);
 }

@@ -12,7 +12,7 @@
 #include <string>
 #include <vector>
 
-#include "mimic/v4l2_camera.h"
+#include "mimic/io/v4l2_camera.h"
 
 namespace mimic::testing {
 

@@ -13,11 +13,11 @@
 #include <string>
 #include <vector>
 
-#include "mimic/calibration.h"
-#include "mimic/camera.h"
-#include "mimic/error.h"
-#include "mimic/frame_source.h"
-#include "mimic/geometry.h"
+#include "mimic/calibration/calibration.h"
+#include "mimic/core/camera.h"
+#include "mimic/core/error.h"
+#include "mimic/core/geometry.h"
+#include "mimic/io/frame_source.h"
 
 namespace mimic {
 namespace {

@@ -9,8 +9,8 @@
 #include <string>
 #include <vector>
 
-#include "mimic/camera.h"
-#include "mimic/error.h"
+#include "mimic/core/camera.h"
+#include "mimic/core/error.h"
 
 namespace mimic {
 namespace {

@@ -10,10 +10,10 @@
 #include <string>
 #include <vector>
 
-#include "mimic/camera.h"
-#include "mimic/click_init.h"
-#include "mimic/error.h"
-#include "mimic/initialize.h"
+#include "mimic/core/camera.h"
+#include "mimic/core/error.h"
+#include "mimic/tracking/initialize.h"
+#include "mimic/ui/click_init.h"
 
 namespace mimic {
 namespace {

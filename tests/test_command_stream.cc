@@ -13,8 +13,8 @@
 #include <thread>
 #include <vector>
 
-#include "mimic/command_stream.h"
-#include "mimic/error.h"
+#include "mimic/core/error.h"
+#include "mimic/teleop/command_stream.h"
 
 namespace mimic {
 namespace {

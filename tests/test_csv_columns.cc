@@ -6,11 +6,12 @@
 #include <fstream>
 #include <map>
 #include <regex>
+#include <sstream>
 #include <string>
 
+#include "mimic/core/error.h"
 #include "mimic/csv_columns.h"
-#include "mimic/error.h"
-#include "mimic/writers.h"
+#include "mimic/io/writers.h"
 
 namespace mimic {
 namespace {
@@ -65,6 +66,33 @@ TEST(CsvColumns, WritersWriteTheDefinedHeaders) {
        {"joints.csv", "motion.csv", "poses.csv", "stats.csv", "robot_joints.csv"}) {
     EXPECT_EQ(FirstLine(dir + "/" + file), defined.at(file)) << file;
   }
+}
+
+// The rows the tracker and the ground truth share: FormatCsvNumber's %.9g,
+// and no pixel for a joint behind the camera.
+TEST(CsvRows, RowWritersWriteTheDefinedColumns) {
+  Model model;
+  Link link;
+  link.name = "a";
+  link.joint = "j";
+  link.length = 1;
+  model.links.push_back(link);
+  Camera camera;
+  camera.width = camera.height = 10;
+  camera.fx = camera.fy = 10;
+  camera.cx = camera.cy = 5;
+  std::ostringstream joints, poses, motion;
+  WriteJointRows(joints, 7, {{"j", {0.1, -0.2, 2}}, {"k", {1, 1, -1}}}, camera);
+  EXPECT_EQ(joints.str(), "7,j,0.1,-0.2,2,5.5,4\n7,k,1,1,-1,nan,nan\n");
+  ModelPose pose;
+  pose.cam_from_link.push_back(Rigid3d::FromVectors({0, 0, 0.5}, {1.0 / 3, 0, 1}));
+  WritePoseRows(poses, 7, model, pose);
+  EXPECT_EQ(poses.str(), "7,a,0.333333333,0,1,0,0,0.5\n");
+  LinkMotion m;
+  m.translation = {0.001, 0, 0};
+  m.rotation = {0, -0.25, 0};
+  WriteMotionRows(motion, 7, model, {m});
+  EXPECT_EQ(motion.str(), "7,a,0.001,0,0,0,-0.25,0\n");
 }
 
 TEST(RobotJoints, ReadBackWhatTheWriterWrote) {

@@ -5,7 +5,7 @@
 #include <fstream>
 #include <string>
 
-#include "mimic/data_files.h"
+#include "mimic/core/data_files.h"
 
 namespace mimic {
 namespace {

@@ -13,8 +13,8 @@
 #include <string>
 #include <vector>
 
-#include "mimic/error.h"
-#include "mimic/frame_source.h"
+#include "mimic/core/error.h"
+#include "mimic/io/frame_source.h"
 
 namespace mimic {
 namespace {

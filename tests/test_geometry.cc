@@ -5,7 +5,7 @@
 #include <cmath>
 #include <random>
 
-#include "mimic/geometry.h"
+#include "mimic/core/geometry.h"
 
 namespace mimic {
 namespace {

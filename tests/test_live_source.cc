@@ -8,9 +8,9 @@
 #include <vector>
 
 #include "fake_v4l2_device.h"
-#include "mimic/error.h"
-#include "mimic/live_source.h"
-#include "mimic/v4l2_camera.h"
+#include "mimic/core/error.h"
+#include "mimic/io/live_source.h"
+#include "mimic/io/v4l2_camera.h"
 
 namespace mimic {
 namespace {

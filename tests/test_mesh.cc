@@ -15,8 +15,8 @@
 #include <utility>
 #include <vector>
 
-#include "mimic/error.h"
-#include "mimic/mesh.h"
+#include "mimic/core/error.h"
+#include "mimic/model/mesh.h"
 
 namespace mimic {
 namespace {

@@ -9,13 +9,13 @@
 #include <string>
 #include <vector>
 
-#include "intensity_residual.h"
-#include "mimic/camera.h"
-#include "mimic/ml_estimator.h"
-#include "mimic/model.h"
-#include "mimic/observation_points.h"
-#include "mimic/render.h"
-#include "mimic/tracker.h"
+#include "mimic/core/camera.h"
+#include "mimic/model/model.h"
+#include "mimic/model/render.h"
+#include "mimic/tracking/ml_estimator.h"
+#include "mimic/tracking/observation_points.h"
+#include "mimic/tracking/tracker.h"
+#include "tracking/intensity_residual.h"
 
 namespace mimic {
 namespace {
@@ -605,6 +605,21 @@ TEST(EstimateSummaryTest, TooFewPointsIsNotUsable) {
   EXPECT_EQ(summary.PointsUsed(), 0);
   EXPECT_NE(summary.termination, SolverTermination::kNotSolved);
   EXPECT_FALSE(summary.message.empty());
+}
+
+// The motion.csv contract: rotation about the link's joint as it was, then the
+// joint's translation, so the motion applied to BEFORE gives AFTER.
+TEST(MotionBetweenTest, TakesTheLinkFromBeforeToAfterAboutItsJoint) {
+  const Rigid3d before = Rigid3d::FromVectors({0.3, -0.2, 1.1}, {-0.2, 0.1, 1.5});
+  const Rigid3d after = Rigid3d::FromVectors({0.35, -0.1, 1.0}, {-0.19, 0.12, 1.48});
+  const LinkMotion m = MotionBetween(before, after);
+  const Rigid3d moved = LinkMotionTransform(m.rotation, m.translation, before.translation) * before;
+  EXPECT_LT((moved.rotation - after.rotation).norm(), 1e-12);
+  EXPECT_LT((moved.translation - after.translation).norm(), 1e-12);
+  EXPECT_EQ(m.translation, after.translation - before.translation);
+  const LinkMotion none = MotionBetween(before, before);
+  EXPECT_LT(none.rotation.norm(), 1e-12);
+  EXPECT_EQ(none.translation, Eigen::Vector3d::Zero());
 }
 
 TEST(EstimatorOptionsTest, OutOfRangeOptionsAreNamed) {

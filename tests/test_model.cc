@@ -3,8 +3,8 @@
 #include <filesystem>
 #include <fstream>
 
-#include "mimic/error.h"
-#include "mimic/model.h"
+#include "mimic/core/error.h"
+#include "mimic/model/model.h"
 
 namespace mimic {
 namespace {

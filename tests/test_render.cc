@@ -3,8 +3,8 @@
 #include <random>
 #include <string>
 
-#include "mimic/error.h"
-#include "mimic/render.h"
+#include "mimic/core/error.h"
+#include "mimic/model/render.h"
 
 namespace mimic {
 namespace {

@@ -8,9 +8,10 @@
 #include <random>
 #include <set>
 
-#include "mimic/error.h"
-#include "mimic/robot.h"
-#include "mimic/synthetic.h"
+#include "mimic/core/error.h"
+#include "mimic/robot/retarget.h"
+#include "mimic/robot/robot.h"
+#include "mimic/synthetic/synthetic.h"
 
 namespace mimic {
 namespace {

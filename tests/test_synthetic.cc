@@ -4,8 +4,8 @@
 #include <fstream>
 #include <sstream>
 
-#include "mimic/error.h"
-#include "mimic/synthetic.h"
+#include "mimic/core/error.h"
+#include "mimic/synthetic/synthetic.h"
 
 namespace mimic {
 namespace {

@@ -16,12 +16,12 @@
 #include <tuple>
 #include <vector>
 
-#include "mimic/error.h"
-#include "mimic/initialize.h"
-#include "mimic/observation_points.h"
-#include "mimic/synthetic.h"
-#include "mimic/tracker.h"
-#include "mimic/writers.h"
+#include "mimic/core/error.h"
+#include "mimic/io/writers.h"
+#include "mimic/synthetic/synthetic.h"
+#include "mimic/tracking/initialize.h"
+#include "mimic/tracking/observation_points.h"
+#include "mimic/tracking/tracker.h"
 
 namespace mimic {
 namespace {

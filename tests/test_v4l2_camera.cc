@@ -8,8 +8,8 @@
 #include <vector>
 
 #include "fake_v4l2_device.h"
-#include "mimic/error.h"
-#include "mimic/v4l2_camera.h"
+#include "mimic/core/error.h"
+#include "mimic/io/v4l2_camera.h"
 
 namespace mimic {
 namespace {

@@ -64,11 +64,13 @@ class InstalledTest:
             assert os.path.isfile(os.path.join(self.data, name)), name
         assert not os.path.exists(os.path.join(self.data, "readme")), \
             "the README's pictures are not data"
-        assert os.path.isfile(os.path.join(self.prefix, "include", "mimic", "camera.h"))
+        assert os.path.isfile(os.path.join(self.prefix, "include", "mimic", "core", "camera.h"))
         assert os.path.isfile(os.path.join(self.prefix, "include", "mimic",
                                            "csv_columns.h"))
-        assert len(glob.glob(os.path.join(self.prefix, "lib*", "**", "libmimic.a"),
-                             recursive=True)) == 1
+        for module in ("core", "model", "tracking", "io", "calibration", "synthetic", "ui",
+                       "robot", "teleop", "commands"):
+            assert len(glob.glob(os.path.join(self.prefix, "lib*", "**", f"libmimic_{module}.a"),
+                                 recursive=True)) == 1, module
         assert len(glob.glob(os.path.join(self.prefix, "lib*", "**", "mimicConfig.cmake"),
                              recursive=True)) == 1
 
@@ -151,7 +153,7 @@ class InstalledTest:
             assert unpacked.returncode == 0, output(unpacked)
         for command in COMMANDS:
             assert os.access(os.path.join(root, "usr", "bin", command), os.X_OK)
-        assert os.path.isfile(os.path.join(root, "usr", "include", "mimic", "tracker.h"))
+        assert os.path.isfile(os.path.join(root, "usr", "include", "mimic", "tracking", "tracker.h"))
         # The unpacked commands find the data unpacked beside them.
         version = run([os.path.join(root, "usr", "bin", "mimic-robot"), "--version"])
         assert f"(data: {os.path.join(root, 'usr', 'share', 'mimic')})" in version.stdout, \

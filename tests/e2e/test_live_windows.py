@@ -247,7 +247,7 @@ class LiveWindowsTest:
                 break
             time.sleep(0.05)
         geometry = self.camera.xdotool("getwindowgeometry", window).stdout
-        assert "640x480" in geometry  # the frame, at its size, nothing around it
+        assert "640x480" in geometry, self.finish(process, wait=False)  # the frame, at its size
         self.press_until(window, "q", lambda: process.poll() is not None)
         details = self.finish(process)
         assert process.returncode == 0, details

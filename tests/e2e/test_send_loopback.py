@@ -15,7 +15,7 @@ import cv2
 import numpy as np
 import pytest
 
-from harness import output, run
+from harness import assert_usage_error, case, output, run
 from mimic_analysis import csv_files
 from mimic_analysis.png import png_size
 
@@ -130,6 +130,28 @@ def test_mimic_robot_renders_the_recorded_stream(sent, mimic_robot, urdf):
     assert result.returncode == 0 and len(rendered) == FRAMES, \
         f"mimic-robot: exit {result.returncode}, {len(rendered)} views{output(result)}"
     assert png_size(os.path.join(views, rendered[0])) == (320, 120)  # front and side
+
+
+def test_mimic_robot_refuses_a_bad_command_line(mimic_robot, tmp_path):
+    # Values are checked whole: "3x" and "640x480junk" are not numbers or sizes.
+    csv = str(tmp_path / "robot_joints.csv")
+    views = str(tmp_path / "views") + "/"
+    cases = {
+        "--max-frames 3x": (["--csv", csv, "-o", views, "--max-frames", "3x"], "--max-frames"),
+        "--max-frames 0": (["--csv", csv, "-o", views, "--max-frames", "0"], "--max-frames"),
+        "--size junk": (["--csv", csv, "-o", views, "--size", "640x480junk"], "--size"),
+        "--size small": (["--csv", csv, "-o", views, "--size", "32x32"], "--size"),
+        "--timeout 0": (["--listen", "udp://:9", "-o", views, "--timeout", "0"], "--timeout"),
+        "both sources": (["--csv", csv, "--listen", "udp://:9", "-o", views], "--listen"),
+        "no source": (["-o", views], "give either --listen or --csv"),
+        "nothing to do": (["--csv", csv], "nothing to do"),
+        "unknown option": (["--csv", csv, "-o", views, "--bogus"], "unknown option --bogus"),
+        "stray argument": (["--csv", csv, "-o", views, "extra"], "unexpected argument extra"),
+    }
+    for name, (args, fragment) in cases.items():
+        with case(name):
+            assert_usage_error(run(mimic_robot, *args, timeout=60), "mimic-robot", fragment)
+            assert not os.path.exists(views)
 
 
 def test_mimic_robot_listening_renders_every_command(sent, mimic_track, mimic_robot, urdf):

@@ -6,10 +6,10 @@
 #include <exception>
 #include <string>
 
-#include "mimic/camera.h"
+#include "mimic/core/camera.h"
 #include "mimic/csv_columns.h"
-#include "mimic/model.h"
-#include "mimic/robot.h"
+#include "mimic/model/model.h"
+#include "mimic/robot/robot.h"
 
 int main() {
   try {

@@ -1,0 +1,100 @@
+// What the tracker writes: CSV files that grow a row (or a row per joint or
+// link) as each frame finishes, flushed at once so an interrupted run leaves
+// complete, readable files; and an overlay of the model on the frames.
+//
+// Columns: data/csv_columns.txt, the one definition (README "mimic-track").
+#pragma once
+
+#include <fstream>
+#include <map>
+#include <memory>
+#include <opencv2/core.hpp>
+#include <ostream>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "mimic/core/camera.h"
+#include "mimic/model/model.h"
+#include "mimic/model/render.h"
+#include "mimic/tracking/tracker.h"
+
+namespace mimic {
+
+// The header rows, from data/csv_columns.txt (mimic/csv_columns.h).
+extern const char* const kJointsHeader;
+extern const char* const kMotionHeader;
+extern const char* const kPosesHeader;
+extern const char* const kStatsHeader;
+
+// The rows of one frame of joints.csv, poses.csv and motion.csv, as the
+// tracker writes them (TrackWriter) and mimic-synth its ground truth, so that
+// the two compare number for number (FormatCsvNumber).
+//
+// A joint's row: its camera coordinates and PIXEL.
+void WriteJointRow(std::ostream& out, int frame, const std::string& joint,
+                   const Eigen::Vector3d& position_in_cam, const Eigen::Vector2d& pixel);
+// A row per joint; the pixel is NaN for a joint not in front of the camera.
+void WriteJointRows(std::ostream& out, int frame, const std::vector<JointPosition>& joints,
+                    const Camera& camera);
+// A row per link: cam_from_link's translation and rotation vector.
+void WritePoseRows(std::ostream& out, int frame, const Model& model, const ModelPose& pose);
+// A row per link: translation, then rotation vector (one LinkMotion per link).
+void WriteMotionRows(std::ostream& out, int frame, const Model& model,
+                     const std::vector<LinkMotion>& motion);
+
+class TrackWriter {
+ public:
+  // Creates `dir` if needed and starts the four files. Throws mimic::Error
+  // naming the file that cannot be written.
+  TrackWriter(const std::string& dir, const Model& model, const Camera& camera);
+  void Write(const FrameEstimate& estimate);
+
+ private:
+  std::string dir_;
+  const Model& model_;
+  Camera camera_;
+  std::ofstream joints_, motion_, poses_, stats_;
+};
+
+// robot_joints.csv: frame,joint,angle (radians), a row per robot joint and
+// frame, flushed per frame like the others.
+class RobotJointsWriter {
+ public:
+  explicit RobotJointsWriter(const std::string& dir);
+  void Write(int frame, const std::map<std::string, double>& posture);
+
+ private:
+  std::string path_;
+  std::ofstream out_;
+};
+
+// Reads a robot_joints.csv as RobotJointsWriter writes it: (frame, joint ->
+// angle) in file order, one entry per frame. Throws mimic::Error naming the
+// file and the line when the header is not data/csv_columns.txt's or a row
+// is malformed.
+std::vector<std::pair<int, std::map<std::string, double>>> ReadRobotJoints(const std::string& path);
+
+// Draws the model at a pose over a frame: each link's outline in its own
+// colour, the bones between joints, the joints, and the frame's status.
+cv::Mat DrawOverlay(const cv::Mat& frame, const Model& model, const Camera& camera,
+                    const ModelPose& pose, const std::string& caption);
+
+// Writes overlay frames to a video file (by its extension, through OpenCV's
+// FFmpeg backend: .avi, .mp4, .mkv) or, for a path ending in '/' or without
+// an extension, to an image folder of PNGs.
+class OverlayWriter {
+ public:
+  OverlayWriter(const std::string& path, cv::Size size, double fps);
+  ~OverlayWriter();
+  void Write(const cv::Mat& image);
+
+ private:
+  struct Video;
+  std::string path_;
+  std::string folder_;
+  std::unique_ptr<Video> video_;
+  int count_ = 0;
+};
+
+}  // namespace mimic

@@ -1,0 +1,121 @@
+// The seed's step 5 for one link: the Maximum-Likelihood estimate of its
+// motion from frame-to-frame intensity differences at observation points.
+//
+// A point P of the link moves to P' = R(w) (P - C) + C + t (rotation vector
+// w about the link's rotation centre C, then translation t). Its frame
+// difference is FD_i = I_k(pi(P')) - I_i, with I_i the point's intensity in
+// the first frame. Under the error model below, FD_i is zero-mean Gaussian
+// with variance sigma_i^2, so maximising p(FD | w, t) is minimising
+// sum_i FD_i^2 / sigma_i^2: a weighted non-linear least-squares problem,
+// solved by Ceres with analytic derivatives, coarse to fine over an image
+// pyramid, and re-weighted as the estimate moves.
+#pragma once
+
+#include <Eigen/Core>
+#include <string>
+#include <vector>
+
+#include "mimic/core/camera.h"
+#include "mimic/core/geometry.h"
+#include "mimic/tracking/image_pyramid.h"
+#include "mimic/tracking/observation_points.h"
+
+namespace mimic {
+
+// sigma_i^2 = 2 sigma_n^2 + g_i^T J_pi (Sigma_P + sigma_s^2 n n^T) J_pi^T g_i:
+// camera noise in the two images the difference involves, the point's
+// position error left by earlier estimates (Sigma_P), and the shape error
+// of the model's surface along its normal n (sigma_s).
+struct ErrorModelOptions {
+  double camera_noise_sigma = 1.0;  // grey levels
+  double shape_sigma = 0.0005;      // metres
+  bool use_position_error = true;
+  // False, with the offending option named in *WHY, when a value is out of range.
+  bool IsValid(std::string* why = nullptr) const;
+};
+
+double IntensityErrorVariance(const Eigen::Vector2d& gradient,
+                              const Eigen::Matrix<double, 2, 3>& projection_jacobian,
+                              const Eigen::Matrix3d& position_covariance,
+                              const Eigen::Vector3d& normal, const ErrorModelOptions& options);
+
+// d pi / d P at a camera point (distortion included), pixels per metre.
+Eigen::Matrix<double, 2, 3> ProjectionJacobian(const Camera& camera, const Eigen::Vector3d& point);
+
+struct EstimatorOptions {
+  ErrorModelOptions error_model;
+  int max_iterations = 20;         // Ceres iterations per solve
+  int reweightings = 2;            // extra solves at full resolution with sigma_i recomputed
+  double update_tolerance = 1e-7;  // stop re-weighting below this change (rad, m)
+  double huber_threshold = 0;      // in sigmas; 0 = the pure Gaussian ML estimate
+  // False, with the offending option named in *WHY (error_model's as
+  // "error_model.NAME"), when a value is out of range.
+  bool IsValid(std::string* why = nullptr) const;
+};
+
+// One observation point as the estimator sees it in this frame.
+struct PointObservation {
+  Eigen::Vector3d point = Eigen::Vector3d::Zero();   // camera coordinates before the motion
+  Eigen::Vector3d normal = Eigen::Vector3d::Zero();  // camera coordinates
+  Eigen::Matrix3d position_covariance = Eigen::Matrix3d::Zero();  // Sigma_P, m^2
+  const ObservationPoint* source = nullptr;  // reference intensities and gradients
+};
+
+struct LinkMotion {
+  Eigen::Vector3d rotation = Eigen::Vector3d::Zero();     // rotation vector about the centre
+  Eigen::Vector3d translation = Eigen::Vector3d::Zero();  // metres
+};
+
+// The motion that takes a link from BEFORE to AFTER (cam_from_link), about its
+// joint, the link frame's origin: rotation vector of after * before^T, then
+// the joint's translation. So LinkMotionTransform(rotation, translation,
+// before.translation) * before is AFTER. The tracker's record and the
+// ground truth's motion.csv both come from here.
+LinkMotion MotionBetween(const Rigid3d& before, const Rigid3d& after);
+
+// How Ceres' solve ended (ceres::TerminationType, which this header does not
+// include), or that there was none.
+enum class SolverTermination {
+  kNotSolved,      // refused before solving: too few points, or too few pyramid levels
+  kConvergence,    // a function, gradient or parameter tolerance was reached
+  kNoConvergence,  // max_iterations ran out; the estimate may still be usable
+  kFailure,        // Ceres gave up (numerical failure)
+  kUserSuccess,    // not used: no callbacks are installed
+  kUserFailure,
+};
+const char* SolverTerminationName(SolverTermination termination);  // "convergence", ...
+
+struct EstimateSummary {
+  // The estimate can be applied: the solve ran, the estimate is finite, at
+  // least as many points as parameters stayed inside the image, and the
+  // covariance is finite (it is left zero when J^T J is not positive
+  // definite). `termination` does not enter it.
+  bool usable = false;
+  SolverTermination termination = SolverTermination::kNotSolved;  // of the last solve
+  int iterations = 0;    // Ceres iterations over all levels and re-weightings
+  int points_given = 0;  // observations passed in
+  // Of them, those inside the image (less a 2 px border) at the solution, the
+  // ones the residual and the covariance are over (told apart by a non-zero
+  // residual or Jacobian row); -1 when there was no finite solution to look at.
+  int points_in_image = -1;
+  double residual_rms = 0;  // RMS of FD_i at the solution, grey levels
+  // Covariance of (rotation, translation) at the solution, (J^T J)^-1 of the
+  // weighted residuals; the translation block is zero when it was not estimated.
+  Eigen::Matrix<double, 6, 6> covariance = Eigen::Matrix<double, 6, 6>::Zero();
+  std::string message;  // why it is not usable
+
+  // The points the estimate rests on, as the tracker counts them (stats.csv's
+  // points, TrackerOptions::min_points): those inside the image at the
+  // solution; without one, every point given.
+  int PointsUsed() const { return points_in_image >= 0 ? points_in_image : points_given; }
+};
+
+// Estimates the motion of one link about `center`; only the rotation when
+// `estimate_translation` is false (a child on its spherical joint).
+// `motion` holds the starting value and receives the estimate.
+EstimateSummary EstimateLinkMotion(const ImagePyramid& frame,
+                                   const std::vector<PointObservation>& points,
+                                   const Eigen::Vector3d& center, bool estimate_translation,
+                                   const EstimatorOptions& options, LinkMotion* motion);
+
+}  // namespace mimic

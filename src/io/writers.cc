@@ -1,0 +1,243 @@
+#include "mimic/io/writers.h"
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
+#include <sstream>
+
+#include "core/text_format.h"
+#include "mimic/core/error.h"
+#include "mimic/csv_columns.h"
+
+namespace mimic {
+namespace fs = std::filesystem;
+
+const char* const kJointsHeader = CsvColumns("joints.csv");
+const char* const kMotionHeader = CsvColumns("motion.csv");
+const char* const kPosesHeader = CsvColumns("poses.csv");
+const char* const kStatsHeader = CsvColumns("stats.csv");
+static_assert(CsvColumns("joints.csv") && CsvColumns("motion.csv") && CsvColumns("poses.csv") &&
+                  CsvColumns("stats.csv") && CsvColumns("robot_joints.csv"),
+              "data/csv_columns.txt lacks a file the tracker writes");
+
+namespace {
+
+void Open(std::ofstream* out, const std::string& path, const char* header) {
+  out->open(path, std::ios::out | std::ios::trunc);
+  if (!*out) throw Error(path + ": cannot be written");
+  *out << header << '\n';
+  out->flush();
+}
+
+// A message as one CSV field: no commas, quotes or newlines to escape.
+std::string CsvField(std::string text) {
+  for (char& c : text) {
+    if (c == ',' || c == '"' || c == '\n' || c == '\r') c = ';';
+  }
+  return text;
+}
+
+}  // namespace
+
+void WriteJointRow(std::ostream& out, int frame, const std::string& joint,
+                   const Eigen::Vector3d& position_in_cam, const Eigen::Vector2d& pixel) {
+  const Eigen::Vector3d& p = position_in_cam;
+  out << frame << ',' << joint << ',' << FormatCsvNumber(p.x()) << ',' << FormatCsvNumber(p.y())
+      << ',' << FormatCsvNumber(p.z()) << ',' << FormatCsvNumber(pixel.x()) << ','
+      << FormatCsvNumber(pixel.y()) << '\n';
+}
+
+void WriteJointRows(std::ostream& out, int frame, const std::vector<JointPosition>& joints,
+                    const Camera& camera) {
+  for (const JointPosition& j : joints) {
+    const Eigen::Vector3d& p = j.position_in_cam;
+    WriteJointRow(out, frame, j.name, p, p.z() > 0 ? camera.Project(p) : Eigen::Vector2d(NAN, NAN));
+  }
+}
+
+void WritePoseRows(std::ostream& out, int frame, const Model& model, const ModelPose& pose) {
+  for (size_t l = 0; l < model.links.size(); ++l) {
+    const Rigid3d& t = pose.cam_from_link[l];
+    const Eigen::Vector3d r = t.RotationVector();
+    out << frame << ',' << model.links[l].name << ',' << FormatCsvNumber(t.translation.x()) << ','
+        << FormatCsvNumber(t.translation.y()) << ',' << FormatCsvNumber(t.translation.z()) << ','
+        << FormatCsvNumber(r.x()) << ',' << FormatCsvNumber(r.y()) << ',' << FormatCsvNumber(r.z())
+        << '\n';
+  }
+}
+
+void WriteMotionRows(std::ostream& out, int frame, const Model& model,
+                     const std::vector<LinkMotion>& motion) {
+  for (size_t l = 0; l < model.links.size(); ++l) {
+    const LinkMotion& m = motion[l];
+    out << frame << ',' << model.links[l].name << ',' << FormatCsvNumber(m.translation.x()) << ','
+        << FormatCsvNumber(m.translation.y()) << ',' << FormatCsvNumber(m.translation.z()) << ','
+        << FormatCsvNumber(m.rotation.x()) << ',' << FormatCsvNumber(m.rotation.y()) << ','
+        << FormatCsvNumber(m.rotation.z()) << '\n';
+  }
+}
+
+TrackWriter::TrackWriter(const std::string& dir, const Model& model, const Camera& camera)
+    : dir_(dir), model_(model), camera_(camera) {
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (!fs::is_directory(dir, ec)) throw Error(dir + ": cannot create the output folder");
+  Open(&joints_, dir + "/joints.csv", kJointsHeader);
+  Open(&motion_, dir + "/motion.csv", kMotionHeader);
+  Open(&poses_, dir + "/poses.csv", kPosesHeader);
+  Open(&stats_, dir + "/stats.csv", kStatsHeader);
+}
+
+void TrackWriter::Write(const FrameEstimate& e) {
+  const int k = e.frame;
+  WriteJointRows(joints_, k, e.joints, camera_);
+  WriteMotionRows(motion_, k, model_, e.motion);
+  WritePoseRows(poses_, k, model_, e.pose);
+  char timing[160];
+  std::snprintf(timing, sizeof timing, "%.3f,%.3f,%.3f,%.3f,%d,%d,%.4f", e.ms_total, e.ms_pyramid,
+                e.ms_visibility, e.ms_solve, e.iterations, e.points, e.residual_rms);
+  char capture[96];
+  std::snprintf(capture, sizeof capture, "%.6f,%.3f,%d", e.capture_time, e.latency_ms,
+                e.dropped_before);
+  stats_ << k << ',' << TrackStatusName(e.status) << ',' << FormatCsvNumber(e.timestamp) << ','
+         << timing << ',' << capture << ',' << CsvField(e.message) << '\n';
+  // Every frame complete on disk before the next one starts.
+  joints_.flush();
+  motion_.flush();
+  poses_.flush();
+  stats_.flush();
+  if (!joints_ || !motion_ || !poses_ || !stats_) throw Error(dir_ + ": writing the output failed");
+}
+
+RobotJointsWriter::RobotJointsWriter(const std::string& dir) : path_(dir + "/robot_joints.csv") {
+  Open(&out_, path_, CsvColumns("robot_joints.csv"));
+}
+
+void RobotJointsWriter::Write(int frame, const std::map<std::string, double>& posture) {
+  for (const auto& [joint, angle] : posture)
+    out_ << frame << ',' << joint << ',' << FormatCsvNumber(angle) << '\n';
+  out_.flush();
+  if (!out_) throw Error(path_ + ": writing failed");
+}
+
+std::vector<std::pair<int, std::map<std::string, double>>> ReadRobotJoints(
+    const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw Error(path + ": cannot be read");
+  const std::string header = CsvColumns("robot_joints.csv");
+  std::string line;
+  std::getline(in, line);
+  if (line.rfind(header, 0) != 0) throw Error(path + ": line 1: expected the header " + header);
+  std::vector<std::pair<int, std::map<std::string, double>>> postures;
+  int number = 1;
+  while (std::getline(in, line)) {
+    ++number;
+    if (line.empty()) continue;
+    std::stringstream fields(line);
+    std::string frame, joint, angle;
+    std::getline(fields, frame, ',');
+    std::getline(fields, joint, ',');
+    std::getline(fields, angle, ',');
+    char* end = nullptr;
+    const long k = std::strtol(frame.c_str(), &end, 10);
+    const double a = std::strtod(angle.c_str(), nullptr);
+    if (frame.empty() || *end != '\0' || joint.empty() || !std::isfinite(a)) {
+      throw Error(path + ": line " + std::to_string(number) + ": malformed row");
+    }
+    if (postures.empty() || postures.back().first != k)
+      postures.push_back({static_cast<int>(k), {}});
+    postures.back().second[joint] = a;
+  }
+  return postures;
+}
+
+cv::Mat DrawOverlay(const cv::Mat& frame, const Model& model, const Camera& camera,
+                    const ModelPose& pose, const std::string& caption) {
+  cv::Mat out;
+  if (frame.channels() == 1) {
+    cv::cvtColor(frame, out, cv::COLOR_GRAY2BGR);
+  } else {
+    out = frame.clone();
+  }
+  static const cv::Vec3b kColors[] = {{0, 255, 255}, {255, 0, 255}, {255, 255, 0},
+                                      {0, 128, 255}, {0, 255, 0},   {255, 128, 0}};
+  cv::Mat depth, link_id;
+  Renderer(camera, kVisibilityRendering).RenderDepth(model, pose, &depth, &link_id);
+  for (int y = 1; y + 1 < out.rows; ++y) {
+    for (int x = 1; x + 1 < out.cols; ++x) {
+      const int l = link_id.at<int>(y, x);
+      if (l < 0) continue;
+      if (link_id.at<int>(y - 1, x) != l || link_id.at<int>(y + 1, x) != l ||
+          link_id.at<int>(y, x - 1) != l || link_id.at<int>(y, x + 1) != l) {
+        out.at<cv::Vec3b>(y, x) = kColors[l % 6];
+      }
+    }
+  }
+  const std::vector<JointPosition> joints = JointPositions(model, pose);
+  auto pixel = [&](const Eigen::Vector3d& p) {
+    const Eigen::Vector2d uv = camera.Project(p);
+    return cv::Point(int(std::lround(uv.x())), int(std::lround(uv.y())));
+  };
+  for (size_t l = 0; l < model.links.size(); ++l) {
+    const Rigid3d& t = pose.cam_from_link[l];
+    const Eigen::Vector3d a = t.translation;
+    const Eigen::Vector3d b = t * Eigen::Vector3d(0, 0, model.links[l].length);
+    if (a.z() > 0 && b.z() > 0)
+      cv::line(out, pixel(a), pixel(b), cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
+  }
+  for (const JointPosition& j : joints) {
+    if (j.position_in_cam.z() > 0)
+      cv::circle(out, pixel(j.position_in_cam), 3, cv::Scalar(0, 0, 255), -1, cv::LINE_AA);
+  }
+  if (!caption.empty()) {
+    cv::putText(out, caption, {8, 20}, cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(0, 0, 0), 3,
+                cv::LINE_AA);
+    cv::putText(out, caption, {8, 20}, cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(255, 255, 255), 1,
+                cv::LINE_AA);
+  }
+  return out;
+}
+
+struct OverlayWriter::Video {
+  cv::VideoWriter writer;
+};
+
+OverlayWriter::OverlayWriter(const std::string& path, cv::Size size, double fps) : path_(path) {
+  const fs::path p(path);
+  std::error_code ec;
+  if (path.back() == '/' || !p.has_extension() || fs::is_directory(p, ec)) {
+    folder_ = path;
+    fs::create_directories(folder_, ec);
+    if (!fs::is_directory(folder_, ec)) throw Error(path + ": cannot create the overlay folder");
+    return;
+  }
+  std::string ext = p.extension().string();
+  for (char& c : ext) c = static_cast<char>(std::tolower(c));
+  const int fourcc = ext == ".mp4" ? cv::VideoWriter::fourcc('m', 'p', '4', 'v')
+                                   : cv::VideoWriter::fourcc('M', 'J', 'P', 'G');
+  video_ = std::make_unique<Video>();
+  if (!video_->writer.open(path, cv::CAP_FFMPEG, fourcc, fps > 0 ? fps : 30, size, true)) {
+    throw Error(path + ": cannot be written as a video (try .avi, or a folder ending in /)");
+  }
+}
+
+OverlayWriter::~OverlayWriter() {
+  if (video_) video_->writer.release();
+}
+
+void OverlayWriter::Write(const cv::Mat& image) {
+  if (video_) {
+    video_->writer.write(image);
+  } else {
+    char name[32];
+    std::snprintf(name, sizeof name, "/%06d.png", count_);
+    if (!cv::imwrite(folder_ + name, image)) throw Error(folder_ + name + ": cannot be written");
+  }
+  ++count_;
+}
+
+}  // namespace mimic

@@ -1,0 +1,496 @@
+#include "mimic/model/mesh.h"
+
+#include <assimp/postprocess.h>
+#include <assimp/scene.h>
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <array>
+#include <assimp/Importer.hpp>
+#include <cmath>
+#include <filesystem>
+#include <map>
+#include <system_error>
+#include <utility>
+
+#include "mimic/core/check.h"
+#include "mimic/core/error.h"
+
+namespace mimic {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+// Generated normals are smooth across edges flatter than this, so organic
+// meshes shade smoothly and boxes keep their edges.
+constexpr double kCreaseAngle = 80 * kPi / 180;
+
+// Face normals of the triangles around each vertex, area weighted: the
+// fallback for vertices whose normal is missing or degenerate.
+void RepairNormals(TriangleMesh* mesh) {
+  auto bad = [](const Eigen::Vector3d& n) { return !n.allFinite() || n.norm() < 0.5; };
+  if (std::none_of(mesh->normals.begin(), mesh->normals.end(), bad)) return;
+  std::vector<Eigen::Vector3d> sums(mesh->vertices.size(), Eigen::Vector3d::Zero());
+  for (const Eigen::Vector3i& t : mesh->triangles) {
+    // Twice the area times the unit normal.
+    const Eigen::Vector3d n = (mesh->vertices[t[1]] - mesh->vertices[t[0]])
+                                  .cross(mesh->vertices[t[2]] - mesh->vertices[t[0]]);
+    for (int k = 0; k < 3; ++k) sums[t[k]] += n;
+  }
+  for (size_t i = 0; i < mesh->normals.size(); ++i) {
+    Eigen::Vector3d& n = mesh->normals[i];
+    if (!bad(n)) continue;
+    // A vertex used only by degenerate triangles is never rasterised; any unit
+    // vector keeps the "normals are unit" promise.
+    n = sums[i].norm() > 0 ? sums[i].normalized() : Eigen::Vector3d::UnitZ();
+  }
+}
+
+std::string OneLine(std::string text) {
+  std::replace(text.begin(), text.end(), '\n', ' ');
+  std::replace(text.begin(), text.end(), '\r', ' ');
+  while (!text.empty() && text.back() == ' ') text.pop_back();
+  return text.empty() ? "no reason given" : text;
+}
+
+Eigen::Matrix4d ToEigen(const aiMatrix4x4& m) {
+  Eigen::Matrix4d e;
+  e << m.a1, m.a2, m.a3, m.a4, m.b1, m.b2, m.b3, m.b4, m.c1, m.c2, m.c3, m.c4, m.d1, m.d2, m.d3,
+      m.d4;
+  return e;
+}
+
+// Normals for a mesh whose file has none. Assimp's GenSmoothNormals assumes
+// one vertex per face corner and gives indexed meshes (PLY) the normal of one
+// arbitrary face per vertex, hence our own. A corner takes the area-weighted
+// mean of the faces around its position (not its index, so UV seams stay
+// smooth) whose normals are within kCreaseAngle of its own face's; corners of
+// one vertex that end up with different normals get vertices of their own,
+// so box edges stay sharp.
+void GenerateNormals(TriangleMesh* mesh) {
+  const double min_cos = std::cos(kCreaseAngle);
+  const size_t n = mesh->triangles.size();
+  std::vector<Eigen::Vector3d> face(n);  // twice the area times the unit normal
+  std::vector<Eigen::Vector3d> unit(n);
+  for (size_t t = 0; t < n; ++t) {
+    const Eigen::Vector3i& tri = mesh->triangles[t];
+    face[t] = (mesh->vertices[tri[1]] - mesh->vertices[tri[0]])
+                  .cross(mesh->vertices[tri[2]] - mesh->vertices[tri[0]]);
+    const double norm = face[t].norm();
+    unit[t] = norm > 0 ? Eigen::Vector3d(face[t] / norm) : Eigen::Vector3d::Zero();
+  }
+  std::map<std::array<double, 3>, int> position_ids;
+  std::vector<int> position_of(mesh->vertices.size());
+  for (size_t i = 0; i < mesh->vertices.size(); ++i) {
+    const Eigen::Vector3d& v = mesh->vertices[i];
+    position_of[i] =
+        position_ids.emplace(std::array<double, 3>{v.x(), v.y(), v.z()}, position_ids.size())
+            .first->second;
+  }
+  std::vector<std::vector<size_t>> faces_at(position_ids.size());
+  for (size_t t = 0; t < n; ++t) {
+    for (int k = 0; k < 3; ++k) faces_at[position_of[mesh->triangles[t][k]]].push_back(t);
+  }
+
+  TriangleMesh out;
+  std::vector<std::vector<int>> copies(mesh->vertices.size());  // new indices per old vertex
+  for (size_t t = 0; t < n; ++t) {
+    Eigen::Vector3i& tri = mesh->triangles[t];
+    for (int k = 0; k < 3; ++k) {
+      const int old = tri[k];
+      Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+      for (size_t f : faces_at[position_of[old]]) {
+        if (unit[t].dot(unit[f]) >= min_cos) sum += face[f];
+      }
+      // Zero for degenerate faces; RepairNormals fills those in.
+      const Eigen::Vector3d normal = sum.norm() > 0 ? Eigen::Vector3d(sum.normalized()) : sum;
+      int index = -1;
+      for (int c : copies[old]) {
+        if (out.normals[c] == normal) index = c;
+      }
+      if (index < 0) {
+        index = static_cast<int>(out.vertices.size());
+        copies[old].push_back(index);
+        out.vertices.push_back(mesh->vertices[old]);
+        out.normals.push_back(normal);
+        if (!mesh->uvs.empty()) out.uvs.push_back(mesh->uvs[old]);
+      }
+      tri[k] = index;
+    }
+  }
+  out.triangles = std::move(mesh->triangles);
+  *mesh = std::move(out);
+}
+
+struct Collector {
+  const aiScene* scene;
+  TriangleMesh mesh;
+  bool all_have_uvs = true;
+
+  void AddNode(const aiNode* node, const Eigen::Matrix4d& parent_from_root) {
+    const Eigen::Matrix4d root_from_node = parent_from_root * ToEigen(node->mTransformation);
+    for (unsigned i = 0; i < node->mNumMeshes; ++i) {
+      AddMesh(scene->mMeshes[node->mMeshes[i]], root_from_node);
+    }
+    for (unsigned i = 0; i < node->mNumChildren; ++i) AddNode(node->mChildren[i], root_from_node);
+  }
+
+  void AddMesh(const aiMesh* in, const Eigen::Matrix4d& transform) {
+    // SortByPType leaves each mesh with one primitive type; points and lines
+    // are no surface. (Triangulate also sets aiPrimitiveType_NGONEncodingFlag,
+    // hence the mask.)
+    const unsigned kinds =
+        in->mPrimitiveTypes & (aiPrimitiveType_POINT | aiPrimitiveType_LINE |
+                               aiPrimitiveType_TRIANGLE | aiPrimitiveType_POLYGON);
+    if (kinds != aiPrimitiveType_TRIANGLE || in->mNumFaces == 0) return;
+    const Eigen::Matrix3d linear = transform.topLeftCorner<3, 3>();
+    const Eigen::Vector3d translation = transform.topRightCorner<3, 1>();
+    const Eigen::Matrix3d normal_matrix = linear.inverse().transpose();
+    // A mirroring transform turns counter-clockwise faces clockwise.
+    const bool mirrored = linear.determinant() < 0;
+    TriangleMesh part;
+    for (unsigned i = 0; i < in->mNumVertices; ++i) {
+      const aiVector3D& p = in->mVertices[i];
+      part.vertices.push_back(linear * Eigen::Vector3d(p.x, p.y, p.z) + translation);
+      if (in->mNormals != nullptr) {
+        const aiVector3D& n = in->mNormals[i];
+        part.normals.push_back((normal_matrix * Eigen::Vector3d(n.x, n.y, n.z)).normalized());
+      }
+      if (in->HasTextureCoords(0)) {
+        const aiVector3D& uv = in->mTextureCoords[0][i];
+        part.uvs.emplace_back(uv.x, uv.y);
+      }
+    }
+    if (!in->HasTextureCoords(0)) all_have_uvs = false;
+    for (unsigned f = 0; f < in->mNumFaces; ++f) {
+      const aiFace& face = in->mFaces[f];
+      if (face.mNumIndices != 3) continue;
+      Eigen::Vector3i t(static_cast<int>(face.mIndices[0]), static_cast<int>(face.mIndices[1]),
+                        static_cast<int>(face.mIndices[2]));
+      if (mirrored) std::swap(t[1], t[2]);
+      part.triangles.push_back(t);
+    }
+    if (in->mNormals == nullptr) GenerateNormals(&part);
+
+    const int base = static_cast<int>(mesh.vertices.size());
+    mesh.vertices.insert(mesh.vertices.end(), part.vertices.begin(), part.vertices.end());
+    mesh.normals.insert(mesh.normals.end(), part.normals.begin(), part.normals.end());
+    mesh.uvs.insert(mesh.uvs.end(), part.uvs.begin(), part.uvs.end());
+    for (const Eigen::Vector3i& t : part.triangles) {
+      mesh.triangles.push_back(t + Eigen::Vector3i::Constant(base));
+    }
+  }
+};
+
+// Vertices for a band of rows around the z axis, `segments` + 1 columns (the
+// seam column repeats the first at u = 1). at(row, azimuth index) returns
+// {position, normal}; it must return the same position for index 0 and
+// `segments`, and for every index on a pole row. A pole row (first or last)
+// has one vertex per segment at its middle azimuth, so that the fan around
+// the pole takes the texture of the quad column below it.
+template <typename At>
+void AddGrid(int segments, const std::vector<double>& vs, bool first_is_pole, bool last_is_pole,
+             At at, TriangleMesh* mesh) {
+  const int rows = static_cast<int>(vs.size());
+  MIMIC_CHECK(rows >= 2);
+  std::vector<int> row_start(rows);
+  for (int r = 0; r < rows; ++r) {
+    row_start[r] = static_cast<int>(mesh->vertices.size());
+    const bool pole = (r == 0 && first_is_pole) || (r == rows - 1 && last_is_pole);
+    const int columns = pole ? segments : segments + 1;
+    for (int j = 0; j < columns; ++j) {
+      const double u = (j + (pole ? 0.5 : 0.0)) / segments;
+      const std::pair<Eigen::Vector3d, Eigen::Vector3d> pn = at(r, j);
+      mesh->vertices.push_back(pn.first);
+      mesh->normals.push_back(pn.second);
+      mesh->uvs.emplace_back(u, vs[r]);
+    }
+  }
+  // Quad (r, j), (r, j + 1), (r + 1, j + 1), (r + 1, j): azimuth grows
+  // counter-clockwise seen from +z and rows grow along +z, so this order faces
+  // outwards.
+  for (int r = 0; r + 1 < rows; ++r) {
+    const bool bottom_pole = r == 0 && first_is_pole;
+    const bool top_pole = r + 1 == rows - 1 && last_is_pole;
+    MIMIC_CHECK(!(bottom_pole && top_pole));
+    for (int j = 0; j < segments; ++j) {
+      const int a = row_start[r] + j;
+      const int b = row_start[r] + j + 1;
+      const int c = row_start[r + 1] + j + 1;
+      const int d = row_start[r + 1] + j;
+      if (bottom_pole) {
+        mesh->triangles.emplace_back(a, c, d);
+      } else if (top_pole) {
+        mesh->triangles.emplace_back(a, b, d);
+      } else {
+        mesh->triangles.emplace_back(a, b, c);
+        mesh->triangles.emplace_back(a, c, d);
+      }
+    }
+  }
+}
+
+// Unit direction at azimuth index j of `segments`; exact repeat at the seam.
+Eigen::Vector2d Direction(int j, int segments) {
+  const double azimuth = 2 * kPi * (j % segments) / segments;
+  return {std::cos(azimuth), std::sin(azimuth)};
+}
+
+std::vector<double> Linspace(double from, double to, int intervals) {
+  std::vector<double> values(intervals + 1);
+  for (int i = 0; i <= intervals; ++i) values[i] = from + (to - from) * i / intervals;
+  values.back() = to;
+  return values;
+}
+
+}  // namespace
+
+double TriangleMesh::SurfaceArea() const {
+  double area = 0;
+  for (const Eigen::Vector3i& t : triangles) {
+    area += (vertices[t[1]] - vertices[t[0]]).cross(vertices[t[2]] - vertices[t[0]]).norm();
+  }
+  return area / 2;
+}
+
+double TriangleMesh::Volume() const {
+  // Divergence theorem: the signed tetrahedra spanned with the origin.
+  double volume = 0;
+  for (const Eigen::Vector3i& t : triangles) {
+    volume += vertices[t[0]].dot(vertices[t[1]].cross(vertices[t[2]]));
+  }
+  return volume / 6;
+}
+
+Eigen::AlignedBox3d TriangleMesh::Bounds() const {
+  Eigen::AlignedBox3d box;  // empty
+  for (const Eigen::Vector3d& v : vertices) box.extend(v);
+  return box;
+}
+
+void TriangleMesh::Scale(const Eigen::Vector3d& factors) {
+  MIMIC_CHECK((factors.array() != 0).all());
+  for (Eigen::Vector3d& v : vertices) v = v.cwiseProduct(factors);
+  const Eigen::Vector3d inverse = factors.cwiseInverse();
+  for (Eigen::Vector3d& n : normals) n = n.cwiseProduct(inverse).normalized();
+  // A mirror would turn the faces inside out.
+  if (factors.prod() < 0) {
+    for (Eigen::Vector3i& t : triangles) std::swap(t[1], t[2]);
+  }
+}
+
+TriangleMesh LoadMesh(const std::string& path) {
+  std::error_code error;
+  if (!std::filesystem::exists(path, error)) throw Error(path + ": no such file");
+  if (!std::filesystem::is_regular_file(path, error)) throw Error(path + ": not a regular file");
+
+  Assimp::Importer importer;
+  // No GenNormals: see GenerateNormals. No FindInvalidData either: it drops a
+  // mesh's normals when any one is zero (STL exporters write zero facet
+  // normals), where RepairNormals fixes just that one.
+  const unsigned flags = aiProcess_Triangulate | aiProcess_JoinIdenticalVertices |
+                         aiProcess_SortByPType | aiProcess_ValidateDataStructure;
+  const aiScene* scene = importer.ReadFile(path, flags);
+  if (scene == nullptr || scene->mRootNode == nullptr) {
+    throw Error(path + ": assimp cannot read it (" + OneLine(importer.GetErrorString()) + ")");
+  }
+
+  Collector collector{scene, {}};
+  collector.AddNode(scene->mRootNode, Eigen::Matrix4d::Identity());
+  TriangleMesh& mesh = collector.mesh;
+  if (mesh.triangles.empty()) throw Error(path + ": holds no triangles");
+  if (!collector.all_have_uvs) mesh.uvs.clear();
+  RepairNormals(&mesh);
+  return std::move(mesh);
+}
+
+const char* PrimitiveTypeName(PrimitiveType type) {
+  switch (type) {
+    case PrimitiveType::kTruncatedCone: return "truncated_cone";
+    case PrimitiveType::kCapsule: return "capsule";
+    case PrimitiveType::kEllipsoid: return "ellipsoid";
+  }
+  return "unknown";
+}
+
+bool ParsePrimitiveType(const std::string& name, PrimitiveType* type) {
+  for (PrimitiveType t :
+       {PrimitiveType::kTruncatedCone, PrimitiveType::kCapsule, PrimitiveType::kEllipsoid}) {
+    if (name == PrimitiveTypeName(t)) {
+      *type = t;
+      return true;
+    }
+  }
+  return false;
+}
+
+TriangleMesh MakePrimitive(const Primitive& p) {
+  switch (p.type) {
+    case PrimitiveType::kTruncatedCone:
+      return MakeTruncatedCone(p.length, p.radius_proximal, p.radius_distal, p.segments, p.rings);
+    case PrimitiveType::kCapsule:
+      return MakeCapsule(p.length, p.radius_proximal, p.radius_distal, p.segments, p.rings);
+    case PrimitiveType::kEllipsoid:
+      return MakeEllipsoid(p.length, p.radius_proximal, p.radius_distal, p.segments, p.rings);
+  }
+  MIMIC_CHECK(false && "unknown primitive type");
+  return {};
+}
+
+// Side: `rings` bands along z. The flat caps have their own vertices, with
+// axial normals, so the rims stay sharp; they map to the v = 0 and v = 1 rows
+// of the texture (u by azimuth), i.e. a cap takes the colour of the adjacent
+// edge of the side, the only part of the texture a side view can observe.
+TriangleMesh MakeTruncatedCone(double length, double radius_proximal, double radius_distal,
+                               int segments, int rings) {
+  MIMIC_CHECK(length > 0 && radius_proximal > 0 && radius_distal > 0);
+  MIMIC_CHECK(segments >= 3 && rings >= 1);
+  TriangleMesh mesh;
+  const double r0 = radius_proximal;
+  const double r1 = radius_distal;
+  const Eigen::Vector2d side_normal = Eigen::Vector2d(length, r0 - r1).normalized();
+  auto ring_point = [&](double r, double z, int j) {
+    const Eigen::Vector2d d = Direction(j, segments);
+    return Eigen::Vector3d(r * d.x(), r * d.y(), z);
+  };
+  // Bottom cap: centre, then rim; seen from -z.
+  AddGrid(
+      segments, {0.0, 0.0}, true, false,
+      [&](int row, int j) {
+        return std::make_pair(row == 0 ? Eigen::Vector3d::Zero() : ring_point(r0, 0, j),
+                              Eigen::Vector3d(-Eigen::Vector3d::UnitZ()));
+      },
+      &mesh);
+  const std::vector<double> vs = Linspace(0, 1, rings);
+  AddGrid(
+      segments, vs, false, false,
+      [&](int row, int j) {
+        // The last row exactly at z = length and r = r1, to meet the cap rim.
+        const double t = vs[row];
+        const double z = row == rings ? length : length * t;
+        const double r = row == rings ? r1 : r0 + (r1 - r0) * t;
+        const Eigen::Vector2d d = Direction(j, segments);
+        return std::make_pair(
+            ring_point(r, z, j),
+            Eigen::Vector3d(side_normal.x() * d.x(), side_normal.x() * d.y(), side_normal.y()));
+      },
+      &mesh);
+  AddGrid(
+      segments, {1.0, 1.0}, false, true,
+      [&](int row, int j) {
+        return std::make_pair(row == 1 ? Eigen::Vector3d(0, 0, length) : ring_point(r1, length, j),
+                              Eigen::Vector3d(Eigen::Vector3d::UnitZ()));
+      },
+      &mesh);
+  return mesh;
+}
+
+// The convex hull of the spheres of radius_proximal at z = 0 and
+// radius_distal at z = length: a cone side tangent to both spheres, closed by
+// the spherical caps beyond the tangent circles. With equal radii the caps are
+// exactly the hemispheres centred on the joints; otherwise the tangent circles
+// sit at latitude alpha, sin(alpha) = (r0 - r1) / length, which keeps the
+// surface and its normals smooth (a side between the equators would leave a
+// crease, concave at the thinner end). When one sphere contains the other the
+// hull is that sphere and the other parts degenerate to zero area.
+//
+// Rows: each cap gets bands of about the azimuthal step (at least 1), the side
+// `rings` bands. v is the arc length along a meridian from the proximal pole
+// (v = 0) to the distal pole (v = 1), so the texture has even density along
+// the limb and does not bunch up near the poles.
+TriangleMesh MakeCapsule(double length, double radius_proximal, double radius_distal, int segments,
+                         int rings) {
+  MIMIC_CHECK(length > 0 && radius_proximal > 0 && radius_distal > 0);
+  MIMIC_CHECK(segments >= 3 && rings >= 1);
+  const double r0 = radius_proximal;
+  const double r1 = radius_distal;
+  const double sin_alpha = std::clamp((r0 - r1) / length, -1.0, 1.0);
+  const double alpha = std::asin(sin_alpha);
+  const double step = 2 * kPi / segments;
+  const int bottom_bands = std::max(1, static_cast<int>(std::lround((alpha + kPi / 2) / step)));
+  const int top_bands = std::max(1, static_cast<int>(std::lround((kPi / 2 - alpha) / step)));
+
+  // Meridian profile: radius, height and latitude (the normal's elevation).
+  struct ProfilePoint {
+    double r, z, latitude;
+  };
+  std::vector<ProfilePoint> profile;
+  for (double lat : Linspace(-kPi / 2, alpha, bottom_bands)) {
+    profile.push_back({r0 * std::cos(lat), r0 * std::sin(lat), lat});
+  }
+  profile.front().r = 0;  // exact poles, so the pole vertices coincide
+  const ProfilePoint side_start = profile.back();
+  const ProfilePoint side_end{r1 * std::cos(alpha), length + r1 * std::sin(alpha), alpha};
+  for (int i = 1; i <= rings; ++i) {
+    const double t = static_cast<double>(i) / rings;
+    profile.push_back(i == rings
+                          ? side_end
+                          : ProfilePoint{side_start.r + (side_end.r - side_start.r) * t,
+                                         side_start.z + (side_end.z - side_start.z) * t, alpha});
+  }
+  const std::vector<double> top = Linspace(alpha, kPi / 2, top_bands);
+  for (size_t i = 1; i < top.size(); ++i) {
+    profile.push_back({r1 * std::cos(top[i]), length + r1 * std::sin(top[i]), top[i]});
+  }
+  profile.back().r = 0;
+
+  std::vector<double> vs(profile.size(), 0.0);
+  for (size_t i = 1; i < profile.size(); ++i) {
+    vs[i] =
+        vs[i - 1] + std::hypot(profile[i].r - profile[i - 1].r, profile[i].z - profile[i - 1].z);
+  }
+  const double total = vs.back();
+  for (double& v : vs) v /= total;
+  vs.back() = 1;
+
+  TriangleMesh mesh;
+  AddGrid(
+      segments, vs, true, true,
+      [&](int row, int j) {
+        const ProfilePoint& p = profile[row];
+        const Eigen::Vector2d d = Direction(j, segments);
+        const double c = std::cos(p.latitude);
+        return std::make_pair(Eigen::Vector3d(p.r * d.x(), p.r * d.y(), p.z),
+                              Eigen::Vector3d(c * d.x(), c * d.y(), std::sin(p.latitude)));
+      },
+      &mesh);
+  return mesh;
+}
+
+// Latitude theta in `rings` equal steps (at least 2) from the proximal pole;
+// each row's vertices sit at the true azimuths 2 pi j / segments (not the
+// parametric angle of the ellipse), so u = atan2(y, x) / (2 pi) holds exactly
+// when radius_x != radius_y. v = z / length.
+TriangleMesh MakeEllipsoid(double length, double radius_x, double radius_y, int segments,
+                           int rings) {
+  MIMIC_CHECK(length > 0 && radius_x > 0 && radius_y > 0);
+  MIMIC_CHECK(segments >= 3 && rings >= 1);
+  const int bands = std::max(2, rings);
+  const double a = radius_x;
+  const double b = radius_y;
+  const double c = length / 2;
+  std::vector<double> sin_theta(bands + 1);
+  std::vector<double> z(bands + 1);
+  std::vector<double> vs(bands + 1);
+  for (int i = 0; i <= bands; ++i) {
+    const double theta = kPi * i / bands;
+    sin_theta[i] = (i == 0 || i == bands) ? 0.0 : std::sin(theta);
+    z[i] = i == bands ? length : c * (1 - std::cos(theta));
+    vs[i] = z[i] / length;
+  }
+  TriangleMesh mesh;
+  AddGrid(
+      segments, vs, true, true,
+      [&](int row, int j) {
+        const Eigen::Vector2d d = Direction(j, segments);
+        // Distance from the axis to the equator at this azimuth.
+        const double rho = 1 / std::hypot(d.x() / a, d.y() / b);
+        const Eigen::Vector3d p(sin_theta[row] * rho * d.x(), sin_theta[row] * rho * d.y(), z[row]);
+        // Gradient of (x/a)^2 + (y/b)^2 + ((z-c)/c)^2.
+        const Eigen::Vector3d n(p.x() / (a * a), p.y() / (b * b), (p.z() - c) / (c * c));
+        return std::make_pair(p, Eigen::Vector3d(n.normalized()));
+      },
+      &mesh);
+  return mesh;
+}
+
+}  // namespace mimic

@@ -1,0 +1,468 @@
+#include "mimic/synthetic/synthetic.h"
+
+#include <unistd.h>
+
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <exception>
+#include <filesystem>
+#include <fstream>
+#include <mutex>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <set>
+#include <thread>
+
+#include "core/yaml_io.h"
+#include "mimic/core/check.h"
+#include "mimic/core/error.h"
+#include "mimic/csv_columns.h"
+#include "mimic/io/writers.h"
+#include "mimic/tracking/initialize.h"
+#include "mimic/tracking/ml_estimator.h"
+
+namespace mimic {
+namespace fs = std::filesystem;
+
+namespace {
+
+// Offsets of the trajectory as one vector per target: index 0 is the root's
+// translation, index 1 + l is link l's rotation vector.
+using Offsets = std::vector<Eigen::Vector3d>;
+
+Offsets KeyframeOffsets(const Model& model, const Keyframe& key) {
+  Offsets offsets(model.links.size() + 1, Eigen::Vector3d::Zero());
+  offsets[0] = key.root_translation;
+  for (const auto& [name, rotation] : key.rotations) {
+    const int l = model.LinkIndex(name);
+    MIMIC_CHECK(l >= 0);
+    offsets[1 + l] = rotation;
+  }
+  return offsets;
+}
+
+// Cubic Hermite interpolation through the keyframes with Catmull-Rom
+// tangents inside and zero tangents at the ends (the motion starts and ends
+// at rest), clamped outside.
+Offsets InterpolateKeyframes(const Model& model, const std::vector<Keyframe>& keys, double t) {
+  const size_t targets = model.links.size() + 1;
+  if (keys.empty()) return Offsets(targets, Eigen::Vector3d::Zero());
+  if (t <= keys.front().frame) return KeyframeOffsets(model, keys.front());
+  if (t >= keys.back().frame) return KeyframeOffsets(model, keys.back());
+  size_t k = 0;
+  while (k + 1 < keys.size() && keys[k + 1].frame <= t) ++k;
+  const double t0 = keys[k].frame, t1 = keys[k + 1].frame;
+  const double h = t1 - t0;
+  const double s = (t - t0) / h;
+  const Offsets p0 = KeyframeOffsets(model, keys[k]);
+  const Offsets p1 = KeyframeOffsets(model, keys[k + 1]);
+  Offsets m0(targets, Eigen::Vector3d::Zero()), m1(targets, Eigen::Vector3d::Zero());
+  if (k > 0) {
+    const Offsets prev = KeyframeOffsets(model, keys[k - 1]);
+    for (size_t i = 0; i < targets; ++i) m0[i] = (p1[i] - prev[i]) / (t1 - keys[k - 1].frame) * h;
+  }
+  if (k + 2 < keys.size()) {
+    const Offsets next = KeyframeOffsets(model, keys[k + 2]);
+    for (size_t i = 0; i < targets; ++i) m1[i] = (next[i] - p0[i]) / (keys[k + 2].frame - t0) * h;
+  }
+  const double h00 = 2 * s * s * s - 3 * s * s + 1, h10 = s * s * s - 2 * s * s + s;
+  const double h01 = -2 * s * s * s + 3 * s * s, h11 = s * s * s - s * s;
+  Offsets out(targets);
+  for (size_t i = 0; i < targets; ++i)
+    out[i] = h00 * p0[i] + h10 * m0[i] + h01 * p1[i] + h11 * m1[i];
+  return out;
+}
+
+// SplitMix64: a fixed, portable mixing of (seed, frame) into a stream seed,
+// so every frame's noise is reproducible on its own.
+uint64_t SplitMix64(uint64_t x) {
+  x += 0x9e3779b97f4a7c15ULL;
+  x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ULL;
+  x = (x ^ (x >> 27)) * 0x94d049bb133111ebULL;
+  return x ^ (x >> 31);
+}
+
+// Gaussian noise from std::mt19937_64 through Box-Muller, written out here
+// because std::normal_distribution differs between standard libraries.
+class GaussianNoise {
+ public:
+  explicit GaussianNoise(uint64_t seed) : state_(seed) {}
+  double Next() {
+    if (has_spare_) {
+      has_spare_ = false;
+      return spare_;
+    }
+    double u1 = 0;
+    do {
+      u1 = Uniform();
+    } while (u1 <= 0);
+    const double u2 = Uniform();
+    const double r = std::sqrt(-2.0 * std::log(u1));
+    spare_ = r * std::sin(2 * M_PI * u2);
+    has_spare_ = true;
+    return r * std::cos(2 * M_PI * u2);
+  }
+
+ private:
+  double Uniform() { return (SplitMix64(state_++) >> 11) * (1.0 / 9007199254740992.0); }
+  uint64_t state_;
+  double spare_ = 0;
+  bool has_spare_ = false;
+};
+
+// Reads an image as the renderer's CV_32FC3, optionally resized, so that
+// no frame pays for the conversion.
+cv::Mat ReadImage(const yaml::Node& field, const std::string& base_dir, cv::Size size = {}) {
+  const std::string path = yaml::ResolvePath(base_dir, field.String());
+  std::error_code ec;
+  if (!fs::is_regular_file(path, ec)) field.Fail("no such image " + path);
+  cv::Mat image = cv::imread(path, cv::IMREAD_COLOR);
+  if (image.empty()) field.Fail("cannot read the image " + path);
+  if (!size.empty() && image.size() != size) {
+    cv::resize(image, image, size, 0, 0, cv::INTER_AREA);
+  }
+  image.convertTo(image, CV_32FC3);
+  return image;
+}
+
+void WriteCsvHeader(std::ofstream& out, const char* header, const std::string& path) {
+  if (!out) throw Error(path + ": cannot be written");
+  out << header << '\n';
+}
+
+// Renders and writes every frame, on as many threads as there are cores.
+// Each frame depends only on (scenario, seed, frame), so the files are the
+// same whatever the thread count.
+void RenderFrames(const Scenario& scenario, const fs::path& frames_dir,
+                  const std::atomic<bool>* cancel) {
+  const Renderer renderer(scenario.camera, scenario.render);
+  const std::vector<int> png_options = {cv::IMWRITE_PNG_COMPRESSION, 3};
+  const int threads = std::max(1, std::min<int>(std::thread::hardware_concurrency(), 8));
+  std::atomic<int> next{0};
+  std::mutex error_mutex;
+  std::exception_ptr error;
+  auto work = [&] {
+    try {
+      for (int k = next++; k < scenario.frames; k = next++) {
+        if (cancel && *cancel) throw Error("interrupted");
+        const cv::Mat image = RenderScenarioFrame(scenario, renderer, k);
+        char name[32];
+        std::snprintf(name, sizeof name, "%06d.png", k);
+        const std::string path = (frames_dir / name).string();
+        if (!cv::imwrite(path, image, png_options)) throw Error(path + ": cannot be written");
+      }
+    } catch (...) {
+      std::lock_guard<std::mutex> lock(error_mutex);
+      if (!error) error = std::current_exception();
+      next = scenario.frames;  // the others stop at their next frame
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int t = 1; t < threads; ++t) pool.emplace_back(work);
+  work();
+  for (std::thread& t : pool) t.join();
+  if (error) std::rethrow_exception(error);
+}
+
+// Only what mimic-synth itself wrote may be replaced: a recorded folder with
+// a camera.yaml and frames/ of its own has no sequence.yaml and ground_truth/.
+bool LooksLikeSequence(const fs::path& dir) {
+  std::error_code ec;
+  return fs::is_regular_file(dir / "sequence.yaml", ec) &&
+         fs::is_directory(dir / "ground_truth", ec) && fs::is_directory(dir / "frames", ec);
+}
+
+}  // namespace
+
+Articulation Trajectory::At(const Model& model, double frame) const {
+  Offsets offsets = InterpolateKeyframes(model, keyframes, frame);
+  for (const Oscillation& o : oscillations) {
+    const int target = o.target == "root" ? 0 : 1 + model.LinkIndex(o.target);
+    offsets[target][o.axis] += o.amplitude * std::sin(2 * M_PI * frame / o.period + o.phase);
+  }
+  Articulation a = initial;
+  a.cam_from_root.translation += offsets[0];
+  for (size_t l = 0; l < model.links.size(); ++l) {
+    const Eigen::Matrix3d offset = RotationFromVector(offsets[1 + l]);
+    if (model.links[l].parent < 0) {
+      a.cam_from_root.rotation = initial.cam_from_root.rotation * offset;
+    } else {
+      a.joint_rotations[l] =
+          RotationVectorFromMatrix(RotationFromVector(initial.joint_rotations[l]) * offset);
+    }
+  }
+  return a;
+}
+
+Scenario LoadScenario(const std::string& path) {
+  cv::FileStorage storage = yaml::OpenForRead(path);
+  const yaml::Node root = yaml::Root(storage, path);
+  const std::string base_dir = yaml::DirectoryOf(path);
+
+  Scenario s;
+  s.source_path = path;
+  s.name = root["name"].String(fs::path(path).stem().string());
+  const yaml::Node model_field = root["model"];
+  const Model model = LoadModel(yaml::ResolvePath(base_dir, model_field.String()));
+
+  const yaml::Node dims = root["dimensions"];
+  if (dims.Exists()) {
+    for (int i = 0; i < dims.Size(); ++i) {
+      const yaml::Node d = dims[i];
+      const std::string link = d["link"].String();
+      const int index = model.LinkIndex(link);
+      if (index < 0) d["link"].Fail("unknown link '" + link + "'");
+      LinkDimensions value = DimensionsOf(model.links[index]);
+      value.length = d["length"].Double();
+      value.radius_proximal = d["radius_proximal"].Double(value.radius_proximal);
+      value.radius_distal = d["radius_distal"].Double(value.radius_distal);
+      if (!(value.length > 0)) d["length"].Fail("must be positive");
+      if (value.radius_proximal < 0) d["radius_proximal"].Fail("must not be negative");
+      if (value.radius_distal < 0) d["radius_distal"].Fail("must not be negative");
+      s.dimensions[link] = value;
+    }
+  }
+  s.model = ScaleModel(model, s.dimensions);
+  for (const Link& link : s.model.links) s.dimensions.emplace(link.name, DimensionsOf(link));
+
+  s.camera = LoadCamera(yaml::ResolvePath(base_dir, root["camera"].String()));
+
+  s.appearance.resize(s.model.links.size());
+  const yaml::Node appearance = root["appearance"];
+  if (appearance.Exists()) {
+    for (int i = 0; i < appearance.Size(); ++i) {
+      const yaml::Node a = appearance[i];
+      const std::string link = a["link"].String();
+      const int index = s.model.LinkIndex(link);
+      if (index < 0) a["link"].Fail("unknown link '" + link + "'");
+      if (a["texture"].Exists()) s.appearance[index].texture = ReadImage(a["texture"], base_dir);
+      if (a["color"].Exists()) {
+        const Eigen::Vector3d bgr = a["color"].Vector3();
+        s.appearance[index].color = cv::Scalar(bgr.x(), bgr.y(), bgr.z());
+      }
+    }
+  }
+  if (root["background"].Exists()) {
+    s.background = ReadImage(root["background"], base_dir, {s.camera.width, s.camera.height});
+  }
+
+  s.frames = root["frames"].Int(s.frames);
+  if (s.frames < 1 || s.frames > 1000000) root["frames"].Fail("must be in [1, 1000000]");
+  s.fps = root["fps"].Double(s.fps);
+  if (!(s.fps > 0)) root["fps"].Fail("must be positive");
+  s.noise_sigma = root["noise_sigma"].Double(0.0);
+  if (s.noise_sigma < 0) root["noise_sigma"].Fail("must not be negative");
+  const int seed = root["seed"].Int(1);
+  if (seed < 0) root["seed"].Fail("must not be negative");
+  s.seed = static_cast<unsigned>(seed);
+  s.color = root["color"].Int(1) != 0;
+  s.render.supersampling = root["supersampling"].Int(s.render.supersampling);
+  if (!s.render.IsValid()) root["supersampling"].Fail("must be in [1, 16]");
+
+  const yaml::Node t = root["trajectory"];
+  if (!t.Exists()) t.Fail("missing");
+  Trajectory& trajectory = s.trajectory;
+  trajectory.initial = ZeroArticulation(s.model);
+  trajectory.initial.cam_from_root =
+      Rigid3d::FromVectors(t["root_rotation"].Vector3(), t["root_position"].Vector3());
+  const yaml::Node initial = t["initial_rotations"];
+  for (const std::string& link : initial.Keys()) {
+    const int index = s.model.LinkIndex(link);
+    if (index < 0) initial[link].Fail("unknown link");
+    if (index == 0) initial[link].Fail("the root's initial rotation is root_rotation");
+    trajectory.initial.joint_rotations[index] = initial[link].Vector3();
+  }
+  const yaml::Node keys = t["keyframes"];
+  if (keys.Exists()) {
+    for (int i = 0; i < keys.Size(); ++i) {
+      const yaml::Node k = keys[i];
+      Keyframe key;
+      key.frame = k["frame"].Int();
+      if (!trajectory.keyframes.empty() && key.frame <= trajectory.keyframes.back().frame) {
+        k["frame"].Fail("keyframes must be in increasing frame order");
+      }
+      key.root_translation = k["root_translation"].Vector3(Eigen::Vector3d::Zero());
+      const yaml::Node rotations = k["rotations"];
+      for (const std::string& link : rotations.Keys()) {
+        if (s.model.LinkIndex(link) < 0) rotations[link].Fail("unknown link");
+        key.rotations[link] = rotations[link].Vector3();
+      }
+      trajectory.keyframes.push_back(key);
+    }
+  }
+  const yaml::Node oscillations = t["oscillations"];
+  if (oscillations.Exists()) {
+    for (int i = 0; i < oscillations.Size(); ++i) {
+      const yaml::Node o = oscillations[i];
+      Oscillation osc;
+      osc.target = o["target"].String();
+      if (osc.target != "root" && s.model.LinkIndex(osc.target) < 0) {
+        o["target"].Fail("unknown target '" + osc.target + "' (root or a link name)");
+      }
+      osc.axis = o["axis"].Int();
+      if (osc.axis < 0 || osc.axis > 2) o["axis"].Fail("must be 0, 1 or 2");
+      osc.amplitude = o["amplitude"].Double();
+      osc.period = o["period"].Double();
+      if (!(osc.period > 0)) o["period"].Fail("must be positive");
+      osc.phase = o["phase"].Double(0.0);
+      trajectory.oscillations.push_back(osc);
+    }
+  }
+  return s;
+}
+
+cv::Mat RenderScenarioFrame(const Scenario& scenario, const Renderer& renderer, int frame) {
+  const ModelPose pose =
+      ForwardKinematics(scenario.model, scenario.trajectory.At(scenario.model, frame));
+  const RenderOutput out =
+      renderer.Render(scenario.model, pose, scenario.appearance, scenario.background);
+  cv::Mat image = out.image;
+  if (!scenario.color) cv::cvtColor(image, image, cv::COLOR_BGR2GRAY);
+  if (scenario.noise_sigma > 0) {
+    GaussianNoise noise(SplitMix64(uint64_t(scenario.seed) * 0x100000001b3ULL + uint64_t(frame)));
+    float* data = image.ptr<float>();
+    const size_t count = image.total() * image.channels();
+    for (size_t i = 0; i < count; ++i) data[i] += float(scenario.noise_sigma * noise.Next());
+  }
+  cv::Mat frame8;
+  image.convertTo(frame8, CV_8U);  // rounds to nearest and saturates
+  return frame8;
+}
+
+std::vector<std::vector<JointPosition>> ScenarioJointTrack(const Scenario& scenario) {
+  std::vector<std::vector<JointPosition>> track;
+  for (int k = 0; k < scenario.frames; ++k) {
+    const ModelPose pose =
+        ForwardKinematics(scenario.model, scenario.trajectory.At(scenario.model, k));
+    track.push_back(JointPositions(scenario.model, pose));
+  }
+  return track;
+}
+
+std::vector<DisplacementStats> MeasureDisplacement(
+    const Camera& camera, const std::vector<std::vector<JointPosition>>& track) {
+  std::vector<DisplacementStats> stats;
+  if (track.empty()) return stats;
+  for (const JointPosition& j : track[0]) stats.push_back({j.name, 0, 0});
+  for (size_t k = 1; k < track.size(); ++k) {
+    for (size_t j = 0; j < stats.size(); ++j) {
+      const Eigen::Vector3d& a = track[k - 1][j].position_in_cam;
+      const Eigen::Vector3d& b = track[k][j].position_in_cam;
+      stats[j].max_3d = std::max(stats[j].max_3d, (b - a).norm());
+      stats[j].max_image =
+          std::max(stats[j].max_image, (camera.Project(b) - camera.Project(a)).norm());
+    }
+  }
+  return stats;
+}
+
+GenerationReport GenerateSequence(const Scenario& scenario, const std::string& output_dir,
+                                  const std::atomic<bool>* cancel) {
+  const auto start = std::chrono::steady_clock::now();
+  fs::path out = fs::path(output_dir).lexically_normal();
+  if (out.filename().empty()) out = out.parent_path();  // "DIR/" names DIR
+  if (out.empty()) throw Error("'" + output_dir + "': not a folder name");
+  std::error_code ec;
+  if (fs::exists(out, ec) && !LooksLikeSequence(out)) {
+    throw Error(output_dir + ": exists and is not a sequence folder; refusing to replace it");
+  }
+  const fs::path parent = out.has_parent_path() ? out.parent_path() : fs::path(".");
+  fs::create_directories(parent, ec);
+  const fs::path temp = parent / (out.filename().string() + ".partial-" + std::to_string(getpid()));
+  fs::remove_all(temp, ec);
+  if (!fs::create_directories(temp / "frames", ec) ||
+      !fs::create_directories(temp / "ground_truth", ec)) {
+    throw Error(output_dir + ": cannot create " + temp.string() + " (" + ec.message() + ")");
+  }
+
+  GenerationReport report;
+  report.output_dir = output_dir;
+  report.frames = scenario.frames;
+  try {
+    const Model& model = scenario.model;
+    SaveCamera(scenario.camera, (temp / "camera.yaml").string());
+    SaveModel(model, (temp / "model.yaml").string());
+
+    // The tracker's input for the first frame: joint pixels and dimensions.
+    const std::vector<std::vector<JointPosition>> track = ScenarioJointTrack(scenario);
+    InitData init;
+    for (const JointPosition& j : track[0]) {
+      init.joint_pixels[j.name] = scenario.camera.Project(j.position_in_cam);
+    }
+    for (const Link& link : model.links) init.dimensions[link.name] = DimensionsOf(link);
+    SaveInit(init, (temp / "init.yaml").string());
+    {
+      yaml::Writer meta((temp / "sequence.yaml").string());
+      meta.fs() << "name" << scenario.name << "frames" << scenario.frames << "fps" << scenario.fps
+                << "noise_sigma" << scenario.noise_sigma << "seed" << int(scenario.seed) << "color"
+                << int(scenario.color) << "frame_pattern"
+                << "frames/%06d.png";
+      meta.Close();
+    }
+
+    const std::string joints_path = (temp / "ground_truth" / "joints.csv").string();
+    const std::string poses_path = (temp / "ground_truth" / "poses.csv").string();
+    const std::string motion_path = (temp / "ground_truth" / "motion.csv").string();
+    std::ofstream joints(joints_path), poses(poses_path), motion(motion_path);
+    WriteCsvHeader(joints, CsvColumns("joints.csv"), joints_path);
+    WriteCsvHeader(poses, CsvColumns("poses.csv"), poses_path);
+    WriteCsvHeader(motion, CsvColumns("motion.csv"), motion_path);
+
+    ModelPose previous;
+    for (int k = 0; k < scenario.frames; ++k) {
+      const ModelPose pose = ForwardKinematics(model, scenario.trajectory.At(model, k));
+      // Projected whatever the depth; the tracker's rows have NaN behind the camera.
+      for (const JointPosition& j : track[k]) {
+        WriteJointRow(joints, k, j.name, j.position_in_cam,
+                      scenario.camera.Project(j.position_in_cam));
+      }
+      WritePoseRows(poses, k, model, pose);
+      std::vector<LinkMotion> moved(model.links.size());  // frame 0: all zeros
+      if (k > 0) {
+        for (size_t l = 0; l < model.links.size(); ++l) {
+          moved[l] = MotionBetween(previous.cam_from_link[l], pose.cam_from_link[l]);
+        }
+      }
+      WriteMotionRows(motion, k, model, moved);
+      previous = pose;
+    }
+    RenderFrames(scenario, temp / "frames", cancel);
+    joints.close();
+    poses.close();
+    motion.close();
+    if (!joints || !poses || !motion) throw Error(output_dir + ": writing the ground truth failed");
+    report.displacement = MeasureDisplacement(scenario.camera, track);
+  } catch (...) {
+    fs::remove_all(temp, ec);
+    throw;
+  }
+
+  // Swap the finished folder in. An old sequence is moved aside first and
+  // deleted only once the new one is in place; it comes back if that fails.
+  std::error_code ignored;
+  fs::path old;
+  if (fs::exists(out, ec)) {
+    old = parent / (out.filename().string() + ".old-" + std::to_string(getpid()));
+    fs::rename(out, old, ec);
+    if (ec) {
+      const std::string why = ec.message();
+      fs::remove_all(temp, ignored);
+      throw Error(output_dir + ": cannot replace the existing folder (" + why + ")");
+    }
+  }
+  fs::rename(temp, out, ec);
+  if (ec) {
+    const std::string why = ec.message();
+    fs::remove_all(temp, ignored);
+    if (!old.empty()) fs::rename(old, out, ignored);
+    throw Error(output_dir + ": cannot rename " + temp.string() + " (" + why + ")");
+  }
+  if (!old.empty()) fs::remove_all(old, ignored);
+  report.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return report;
+}
+
+}  // namespace mimic

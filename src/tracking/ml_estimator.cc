@@ -1,0 +1,315 @@
+#include "mimic/tracking/ml_estimator.h"
+
+#include <ceres/ceres.h>
+#include <ceres/jet.h>
+
+#include <cmath>
+#include <memory>
+
+#include "core/text_format.h"
+#include "mimic/core/check.h"
+#include "tracking/intensity_residual.h"
+
+namespace mimic {
+namespace {
+
+// Pixels this close to the border are not compared: bicubic interpolation
+// there would read clamped values.
+constexpr double kBorder = 2.0;
+
+// Right Jacobian of SO(3): R(w + d) ~= R(w) Exp(Jr(w) d).
+Eigen::Matrix3d RightJacobian(const Eigen::Vector3d& w) {
+  const double theta2 = w.squaredNorm();
+  const Eigen::Matrix3d W = Hat(w);
+  if (theta2 < 1e-10) return Eigen::Matrix3d::Identity() - 0.5 * W + W * W / 6.0;
+  const double theta = std::sqrt(theta2);
+  return Eigen::Matrix3d::Identity() - (1 - std::cos(theta)) / theta2 * W +
+         (theta - std::sin(theta)) / (theta2 * theta) * W * W;
+}
+
+bool ProjectWithJacobian(const Camera& camera, const Eigen::Vector3d& point, Eigen::Vector2d* pixel,
+                         Eigen::Matrix<double, 2, 3>* jacobian) {
+  using Jet = ceres::Jet<double, 3>;
+  if (!(point.z() > 1e-6)) return false;
+  const Vector3<Jet> p(Jet(point.x(), 0), Jet(point.y(), 1), Jet(point.z(), 2));
+  const Vector2<Jet> q = camera.Project(p);
+  *pixel = Eigen::Vector2d(q.x().a, q.y().a);
+  jacobian->row(0) = q.x().v.transpose();
+  jacobian->row(1) = q.y().v.transpose();
+  return pixel->allFinite();
+}
+
+// All observation points of one link at one pyramid level as one residual
+// block: one Ceres block with N residuals keeps the solver's per-block
+// overhead out of the loop over points.
+class LinkCostFunction : public ceres::CostFunction {
+ public:
+  LinkCostFunction(const ImagePyramid& frame, int level,
+                   const std::vector<PointObservation>& points,
+                   const std::vector<double>& inverse_sigma, const Eigen::Vector3d& center,
+                   bool with_translation)
+      : grid_(frame.image(level).ptr<float>(), 0, frame.image(level).rows, 0,
+              frame.image(level).cols),
+        image_(grid_),
+        camera_(frame.camera(level)),
+        level_(level),
+        points_(points),
+        inverse_sigma_(inverse_sigma),
+        center_(center),
+        with_translation_(with_translation) {
+    set_num_residuals(static_cast<int>(points.size()));
+    mutable_parameter_block_sizes()->push_back(3);
+    if (with_translation) mutable_parameter_block_sizes()->push_back(3);
+  }
+
+  bool Evaluate(double const* const* parameters, double* residuals,
+                double** jacobians) const override {
+    const Eigen::Map<const Eigen::Vector3d> w(parameters[0]);
+    const Eigen::Vector3d t =
+        with_translation_ ? Eigen::Vector3d(Eigen::Map<const Eigen::Vector3d>(parameters[1]))
+                          : Eigen::Vector3d::Zero();
+    const Eigen::Matrix3d rotation = RotationFromVector(Eigen::Vector3d(w));
+    const bool want_w = jacobians && jacobians[0];
+    const bool want_t = jacobians && with_translation_ && jacobians[1];
+    const Eigen::Matrix3d right_jacobian =
+        want_w ? RightJacobian(Eigen::Vector3d(w)) : Eigen::Matrix3d::Identity();
+    for (size_t i = 0; i < points_.size(); ++i) {
+      const Eigen::Vector3d arm = points_[i].point - center_;
+      const Eigen::Vector3d rotated = rotation * arm;
+      const Eigen::Vector3d moved = rotated + center_ + t;
+      Eigen::Vector2d pixel;
+      Eigen::Matrix<double, 2, 3> d_pixel;
+      Eigen::RowVector3d d_point = Eigen::RowVector3d::Zero();
+      residuals[i] = 0;
+      if (ProjectWithJacobian(camera_, moved, &pixel, &d_pixel) &&
+          camera_.Contains(pixel, -kBorder)) {
+        double value, d_row, d_col;
+        image_.Evaluate(pixel.y(), pixel.x(), &value, &d_row, &d_col);
+        const double weight = inverse_sigma_[i];
+        residuals[i] = (value - points_[i].source->intensity[level_]) * weight;
+        d_point = weight * Eigen::RowVector2d(d_col, d_row) * d_pixel;
+      }
+      // d(R(w) x)/dw = -R(w) [x]x Jr(w);  d P'/dt = I.
+      if (want_w) {
+        Eigen::Map<Eigen::RowVector3d>(jacobians[0] + 3 * i) =
+            -d_point * rotation * Hat(arm) * right_jacobian;
+      }
+      if (want_t) Eigen::Map<Eigen::RowVector3d>(jacobians[1] + 3 * i) = d_point;
+    }
+    return true;
+  }
+
+ private:
+  ImageGrid grid_;
+  ImageInterpolator image_;
+  const Camera& camera_;
+  int level_;
+  const std::vector<PointObservation>& points_;
+  const std::vector<double>& inverse_sigma_;
+  Eigen::Vector3d center_;
+  bool with_translation_;
+};
+
+// 1 / sigma_i for every point at one level, at the current estimate.
+std::vector<double> InverseSigmas(const ImagePyramid& frame, int level,
+                                  const std::vector<PointObservation>& points,
+                                  const Eigen::Vector3d& center, const LinkMotion& motion,
+                                  const ErrorModelOptions& options) {
+  const Camera& camera = frame.camera(level);
+  const Eigen::Matrix3d rotation = RotationFromVector(motion.rotation);
+  std::vector<double> inverse(points.size());
+  for (size_t i = 0; i < points.size(); ++i) {
+    const PointObservation& p = points[i];
+    const Eigen::Vector3d moved = rotation * (p.point - center) + center + motion.translation;
+    const Eigen::Vector3d normal = rotation * p.normal;
+    const Eigen::Matrix3d position =
+        options.use_position_error
+            ? Eigen::Matrix3d(rotation * p.position_covariance * rotation.transpose())
+            : Eigen::Matrix3d::Zero();
+    const double variance = IntensityErrorVariance(
+        p.source->gradient[level], ProjectionJacobian(camera, moved), position, normal, options);
+    inverse[i] = 1.0 / std::sqrt(variance);
+  }
+  return inverse;
+}
+
+SolverTermination FromCeres(ceres::TerminationType type) {
+  switch (type) {
+    case ceres::CONVERGENCE: return SolverTermination::kConvergence;
+    case ceres::NO_CONVERGENCE: return SolverTermination::kNoConvergence;
+    case ceres::FAILURE: return SolverTermination::kFailure;
+    case ceres::USER_SUCCESS: return SolverTermination::kUserSuccess;
+    case ceres::USER_FAILURE: return SolverTermination::kUserFailure;
+  }
+  return SolverTermination::kFailure;
+}
+
+// Returns the iterations Ceres took; *termination says how it ended.
+int Solve(ceres::CostFunction* cost, double huber, LinkMotion* motion, bool with_translation,
+          int max_iterations, SolverTermination* termination) {
+  ceres::Problem::Options problem_options;
+  ceres::Problem problem(problem_options);
+  ceres::LossFunction* loss = huber > 0 ? new ceres::HuberLoss(huber) : nullptr;
+  if (with_translation) {
+    problem.AddResidualBlock(cost, loss, motion->rotation.data(), motion->translation.data());
+  } else {
+    problem.AddResidualBlock(cost, loss, motion->rotation.data());
+  }
+  ceres::Solver::Options options;
+  options.linear_solver_type = ceres::DENSE_QR;
+  options.max_num_iterations = max_iterations;
+  options.num_threads = 1;
+  options.logging_type = ceres::SILENT;
+  options.function_tolerance = 1e-10;
+  options.parameter_tolerance = 1e-10;
+  options.gradient_tolerance = 1e-14;
+  ceres::Solver::Summary summary;
+  ceres::Solve(options, &problem, &summary);
+  *termination = FromCeres(summary.termination_type);
+  return summary.num_successful_steps + summary.num_unsuccessful_steps;
+}
+
+}  // namespace
+
+bool ErrorModelOptions::IsValid(std::string* why) const {
+  std::string problem;
+  if (!(camera_noise_sigma > 0)) {
+    problem = "camera_noise_sigma must be a positive number of grey levels, got " +
+              FormatNumber(camera_noise_sigma);
+  } else if (!(shape_sigma >= 0)) {
+    problem = "shape_sigma must be >= 0 m, got " + FormatNumber(shape_sigma);
+  }
+  if (why) *why = problem;
+  return problem.empty();
+}
+
+bool EstimatorOptions::IsValid(std::string* why) const {
+  std::string problem;
+  if (!error_model.IsValid(&problem)) {
+    problem = "error_model." + problem;
+  } else if (!(max_iterations > 0)) {
+    problem = "max_iterations must be positive, got " + std::to_string(max_iterations);
+  } else if (!(reweightings >= 0)) {
+    problem = "reweightings must be >= 0, got " + std::to_string(reweightings);
+  } else if (!(update_tolerance >= 0)) {
+    problem = "update_tolerance must be >= 0, got " + FormatNumber(update_tolerance);
+  } else if (!(huber_threshold >= 0)) {
+    problem = "huber_threshold must be >= 0 sigmas, got " + FormatNumber(huber_threshold);
+  }
+  if (why) *why = problem;
+  return problem.empty();
+}
+
+const char* SolverTerminationName(SolverTermination termination) {
+  switch (termination) {
+    case SolverTermination::kNotSolved: return "not solved";
+    case SolverTermination::kConvergence: return "convergence";
+    case SolverTermination::kNoConvergence: return "no convergence";
+    case SolverTermination::kFailure: return "failure";
+    case SolverTermination::kUserSuccess: return "user success";
+    case SolverTermination::kUserFailure: return "user failure";
+  }
+  return "?";
+}
+
+double IntensityErrorVariance(const Eigen::Vector2d& gradient,
+                              const Eigen::Matrix<double, 2, 3>& projection_jacobian,
+                              const Eigen::Matrix3d& position_covariance,
+                              const Eigen::Vector3d& normal, const ErrorModelOptions& options) {
+  const double s2 = options.shape_sigma * options.shape_sigma;
+  const Eigen::Matrix3d spatial = position_covariance + s2 * normal * normal.transpose();
+  const Eigen::RowVector3d g = gradient.transpose() * projection_jacobian;  // grey levels per metre
+  const double sn = options.camera_noise_sigma;
+  return 2 * sn * sn + g * spatial * g.transpose();
+}
+
+Eigen::Matrix<double, 2, 3> ProjectionJacobian(const Camera& camera, const Eigen::Vector3d& point) {
+  Eigen::Vector2d pixel;
+  Eigen::Matrix<double, 2, 3> jacobian = Eigen::Matrix<double, 2, 3>::Zero();
+  ProjectWithJacobian(camera, point, &pixel, &jacobian);
+  return jacobian;
+}
+
+LinkMotion MotionBetween(const Rigid3d& before, const Rigid3d& after) {
+  LinkMotion motion;
+  motion.rotation = RotationVectorFromMatrix(after.rotation * before.rotation.transpose());
+  motion.translation = after.translation - before.translation;
+  return motion;
+}
+
+EstimateSummary EstimateLinkMotion(const ImagePyramid& frame,
+                                   const std::vector<PointObservation>& points,
+                                   const Eigen::Vector3d& center, bool estimate_translation,
+                                   const EstimatorOptions& options, LinkMotion* motion) {
+  MIMIC_CHECK(motion != nullptr);
+  EstimateSummary summary;
+  summary.points_given = static_cast<int>(points.size());
+  if (points.size() < (estimate_translation ? 6u : 3u)) {
+    summary.message = "too few observation points";
+    return summary;
+  }
+  for (const PointObservation& p : points) {
+    if (!p.source || p.source->intensity.size() < size_t(frame.levels()) ||
+        p.source->gradient.size() < size_t(frame.levels())) {
+      summary.message = "observation points have fewer pyramid levels than the frame";
+      return summary;
+    }
+  }
+  if (!estimate_translation) motion->translation.setZero();
+
+  // Coarse to fine: each level starts where the coarser one ended.
+  for (int level = frame.levels() - 1; level >= 0; --level) {
+    const int solves = level == 0 ? 1 + options.reweightings : 1;
+    for (int s = 0; s < solves; ++s) {
+      const LinkMotion before = *motion;
+      const std::vector<double> inverse_sigma =
+          InverseSigmas(frame, level, points, center, *motion, options.error_model);
+      auto* cost =
+          new LinkCostFunction(frame, level, points, inverse_sigma, center, estimate_translation);
+      summary.iterations += Solve(cost, options.huber_threshold, motion, estimate_translation,
+                                  options.max_iterations, &summary.termination);
+      const double change = std::max((motion->rotation - before.rotation).norm(),
+                                     (motion->translation - before.translation).norm());
+      if (s > 0 && change < options.update_tolerance) break;
+    }
+  }
+  if (!motion->rotation.allFinite() || !motion->translation.allFinite()) {
+    summary.message = "the estimate is not finite";
+    return summary;
+  }
+
+  // Residual and covariance at the solution, full resolution.
+  const std::vector<double> inverse_sigma =
+      InverseSigmas(frame, 0, points, center, *motion, options.error_model);
+  LinkCostFunction cost(frame, 0, points, inverse_sigma, center, estimate_translation);
+  const int n = static_cast<int>(points.size());
+  const int k = estimate_translation ? 6 : 3;
+  std::vector<double> residuals(n);
+  Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor> jw(n, 3), jt(n, 3);
+  double* jacobians[2] = {jw.data(), jt.data()};
+  const double* parameters[2] = {motion->rotation.data(), motion->translation.data()};
+  cost.Evaluate(parameters, residuals.data(), jacobians);
+  Eigen::MatrixXd j(n, k);
+  j.leftCols(3) = jw;
+  if (estimate_translation) j.rightCols(3) = jt;
+  double sum2 = 0;
+  int used = 0;
+  for (int i = 0; i < n; ++i) {
+    if (residuals[i] == 0 && j.row(i).isZero()) continue;  // left the image
+    const double fd = residuals[i] / inverse_sigma[i];
+    sum2 += fd * fd;
+    ++used;
+  }
+  summary.points_in_image = used;
+  summary.residual_rms = used > 0 ? std::sqrt(sum2 / used) : 0;
+  const Eigen::MatrixXd information = j.transpose() * j;
+  Eigen::LDLT<Eigen::MatrixXd> ldlt(information);
+  if (used >= k && ldlt.info() == Eigen::Success && ldlt.isPositive()) {
+    summary.covariance.topLeftCorner(k, k) = ldlt.solve(Eigen::MatrixXd::Identity(k, k));
+  }
+  summary.usable = used >= (estimate_translation ? 6 : 3) && summary.covariance.allFinite();
+  if (!summary.usable) summary.message = "too few observation points inside the image";
+  return summary;
+}
+
+}  // namespace mimic

@@ -20,7 +20,7 @@ install(DIRECTORY data/ DESTINATION ${MIMIC_INSTALL_DATADIR} COMPONENT runtime
 # The analysis commands and, beside them, the package they import.
 install(PROGRAMS
     python/check_sequence.py python/evaluate.py python/mimic_csv.py python/plot.py
-    python/report.py python/timing.py
+    python/report.py python/robustness.py python/timing.py
   DESTINATION ${MIMIC_INSTALL_DATADIR}/python COMPONENT runtime)
 install(DIRECTORY python/mimic_analysis DESTINATION ${MIMIC_INSTALL_DATADIR}/python
   COMPONENT runtime FILES_MATCHING PATTERN "*.py" PATTERN __pycache__ EXCLUDE)

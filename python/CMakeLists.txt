@@ -53,6 +53,22 @@ mimic_add_sequence(wave_noisy 300)
 mimic_add_sequence(reach_hand 300)
 
 # evaluate.py (tracker output against ground truth) on a hand-made fixture.
+mimic_add_pytest(python.robustness analysis/test_robustness.py)
+set_tests_properties(python.robustness PROPERTIES TIMEOUT 60 LABELS python)
+
+# The robustness benchmark's quick subset: 100 frames of three real-motion
+# scenarios (slow punches, real-speed jumps, every image effect), generated,
+# tracked and scored by python/robustness.py; the whole benchmark is the
+# README's command.
+add_test(NAME robustness.quick
+  COMMAND ${MIMIC_PYTHON} ${PROJECT_SOURCE_DIR}/python/robustness.py
+    --bin $<TARGET_FILE_DIR:mimic-track> --work ${CMAKE_CURRENT_BINARY_DIR}/tmp/robustness
+    --frames 100 --markdown ${CMAKE_CURRENT_BINARY_DIR}/tmp/robustness/table.md
+    ${MIMIC_DATA_DIR}/scenarios/real_boxing_slow.yaml
+    ${MIMIC_DATA_DIR}/scenarios/real_cmu_jumps_calm.yaml
+    ${MIMIC_DATA_DIR}/scenarios/real_fx_combined.yaml)
+set_tests_properties(robustness.quick PROPERTIES TIMEOUT 300 LABELS "python;synth")
+
 mimic_add_pytest(python.evaluate analysis/test_evaluate.py)
 set_tests_properties(python.evaluate PROPERTIES TIMEOUT 60 LABELS python)
 

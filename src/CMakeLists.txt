@@ -76,9 +76,11 @@ mimic_module(calibration
   PRIVATE opencv_calib3d opencv_imgproc)
 
 mimic_module(synthetic
-  SOURCES synthetic/synthetic.cc
+  SOURCES synthetic/synthetic.cc synthetic/motion_capture.cc synthetic/image_effects.cc
+          synthetic/camera_placement.cc
   PUBLIC mimic_core mimic_model
-  PRIVATE mimic_tracking mimic_io opencv_imgproc opencv_imgcodecs Threads::Threads)
+  PRIVATE mimic_tracking mimic_io assimp::assimp opencv_imgproc opencv_imgcodecs opencv_videoio
+          Threads::Threads)
 
 mimic_module(ui
   SOURCES ui/click_init.cc ui/click_window.cc ui/display.cc ui/window.cc

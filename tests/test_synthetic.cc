@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -198,6 +199,139 @@ TEST(Synthetic, BadScenariosAreRefusedNamingTheField) {
     } catch (const Error& e) {
       EXPECT_NE(std::string(e.what()).find(path), std::string::npos) << e.what();
       EXPECT_NE(std::string(e.what()).find(field), std::string::npos) << e.what();
+    }
+  }
+}
+
+// ---- real motion: motion capture, camera placement, image effects -----------
+
+const std::string kRealScenarios[] = {
+    "real_cmu_jumps_calm",  "real_cmu_jumps_slow",       "real_boxing_calm",
+    "real_boxing_slow",     "real_fx_illumination",      "real_fx_shading",
+    "real_fx_blur",         "real_fx_background",        "real_fx_combined",
+    "real_cmu_jumps_whole", "real_cmu_jumps_turn_whole", "real_boxing_whole"};
+
+Scenario LoadBundled(const std::string& name) {
+  return LoadScenario(std::string(MIMIC_DATA_DIR) + "/scenarios/" + name + ".yaml");
+}
+
+TEST(RealMotion, FrameZeroLinksAreParallelToTheImagePlaneAndEveryJointStaysInView) {
+  for (const std::string& name : kRealScenarios) {
+    const Scenario s = LoadBundled(name);
+    ASSERT_TRUE(s.motion) << name;
+    const ModelPose first = s.PoseAt(0);
+    for (size_t l = 0; l < s.model.links.size(); ++l) {
+      const Eigen::Vector3d along = first.cam_from_link[l].rotation.col(2);  // +z: the limb
+      EXPECT_LT(std::asin(std::abs(along.z())) * 180 / M_PI, 0.01) << name << " link " << l;
+    }
+    const std::vector<std::vector<JointPosition>> track = ScenarioJointTrack(s);
+    ASSERT_EQ(static_cast<int>(track.size()), s.frames);
+    for (size_t k = 0; k < track.size(); ++k) {
+      for (const JointPosition& j : track[k]) {
+        ASSERT_TRUE(s.camera.Contains(s.camera.Project(j.position_in_cam), 0))
+            << name << " frame " << k << " " << j.name;
+      }
+    }
+  }
+}
+
+TEST(RealMotion, LinksAreTheSkeletonsBonesAndStayJoined) {
+  const Scenario s = LoadBundled("real_cmu_jumps_calm");
+  // CMU subject 1's upper arm, 5.2419 file units of 1/0.45 inch.
+  EXPECT_NEAR(s.model.links[0].length, 5.2419 * 0.0254 / 0.45, 1e-3);
+  for (int k = 0; k < s.frames; k += 7) {
+    const ModelPose pose = s.PoseAt(k);
+    const Eigen::Vector3d elbow =
+        pose.cam_from_link[0] * Eigen::Vector3d(0, 0, s.model.links[0].length);
+    EXPECT_LT((elbow - pose.cam_from_link[1].translation).norm(), 1e-9) << k;
+  }
+}
+
+TEST(RealMotion, EffectsOffLeaveTheFrameAsWithoutThem) {
+  Scenario plain = LoadBundled("real_cmu_jumps_slow");
+  Scenario effects = LoadBundled("real_fx_combined");
+  const Renderer renderer(plain.camera, plain.render);
+  const cv::Mat a = RenderScenarioFrame(plain, renderer, 10);
+  effects.illumination = {};
+  effects.motion_blur = {};
+  effects.background_video = nullptr;
+  effects.render.lambert_shading = false;
+  effects.noise_sigma = plain.noise_sigma;
+  const cv::Mat b = RenderScenarioFrame(effects, Renderer(effects.camera, effects.render), 10);
+  EXPECT_EQ(cv::norm(a, b, cv::NORM_INF), 0);
+  // And on, each changes it.
+  const cv::Mat unchanged = RenderScenarioFrame(plain, renderer, 140);
+  for (const auto& [name, least] : {std::pair<const char*, double>{"real_fx_illumination", 20},
+                                    {"real_fx_shading", 0.3},
+                                    {"real_fx_blur", 0.01},
+                                    {"real_fx_background", 20}}) {
+    const Scenario fx = LoadBundled(name);
+    const cv::Mat c = RenderScenarioFrame(fx, Renderer(fx.camera, fx.render), 140);
+    // Mean absolute change per pixel and channel, grey levels (the arm covers a few percent).
+    EXPECT_GT(cv::norm(unchanged, c, cv::NORM_L1) / (c.total() * c.channels()), least) << name;
+  }
+}
+
+TEST(RealMotion, GenerationIsReproducible) {
+  Scenario s = LoadBundled("real_fx_combined");
+  s.frames = 2;
+  const std::string root = std::string(MIMIC_TEST_TMP_DIR) + "/real_motion";
+  std::filesystem::remove_all(root);
+  GenerateSequence(s, root + "/a");
+  GenerateSequence(s, root + "/b");
+  for (const char* file : {"frames/000000.png", "frames/000001.png", "ground_truth/joints.csv",
+                           "ground_truth/poses.csv", "init.yaml", "model.yaml"}) {
+    const std::string a = ReadAll(root + "/a/" + file);
+    EXPECT_FALSE(a.empty()) << file;
+    EXPECT_EQ(a, ReadAll(root + "/b/" + file)) << file;
+  }
+}
+
+TEST(RealMotion, BadMotionIsRefusedNamingTheFileAndTheField) {
+  const std::string dir = std::string(MIMIC_TEST_TMP_DIR) + "/real_motion_bad";
+  std::filesystem::create_directories(dir);
+  const std::string data = MIMIC_DATA_DIR;
+  const std::string bvh = "/usr/share/assimp/models/BVH/01_01.bvh";
+  const std::string base = "%YAML:1.0\n---\nmodel: " + data +
+                           "/models/right_arm.yaml\ncamera: " + data +
+                           "/cameras/seed_640x480.yaml\nframes: 30\n";
+  auto motion = [&](const std::string& file, const std::string& elbow, double start) {
+    return "motion: { file: " + file + ", joint_nodes: { shoulder: RightArm, elbow: " + elbow +
+           ", wrist: RightHand }, start: " + std::to_string(start) +
+           ", unit_scale: 0.056444 }\ncamera_placement: { arm_pixels: 100 }\n";
+  };
+  const std::string no_animation = "/usr/share/assimp/models/OBJ/box.obj";
+  const std::pair<std::string, std::vector<std::string>> cases[] = {
+      {base + motion(no_animation, "RightForeArm", 0), {"motion", no_animation, "no animation"}},
+      {base + motion(bvh, "RightKnee", 0), {"motion", "joint_nodes.elbow", "RightKnee"}},
+      {base + motion(bvh, "RightForeArm", 1000), {"motion", "start"}},
+      {base + "motion: { file: " + bvh +
+           ", joint_nodes: { shoulder: RightArm, elbow: RightForeArm, wrist: RightHand }, start: 1,"
+           " unit_scale: 0.056444 }\ncamera_placement: { arm_pixels: 5000 }\n",
+       {"camera_placement", "arm_pixels"}},
+      {base + motion(bvh, "RightForeArm", 1) + "dimensions: [ { link: forearm, length: 0.3 } ]\n",
+       {"dimensions[0].length", "skeleton"}},
+      {base + motion(bvh, "RightForeArm", 1) + "motion_blur: { samples: 0, shutter: 0.5 }\n",
+       {"motion_blur", "samples"}},
+      {base + motion(bvh, "RightForeArm", 1) + "illumination: { gain: [0, 1] }\n",
+       {"illumination", "gain"}},
+      {base + motion(bvh, "RightForeArm", 1) + "background_video: nope.avi\n",
+       {"background_video", "nope.avi"}},
+  };
+  int n = 0;
+  for (const auto& [text, fragments] : cases) {
+    const std::string path = dir + "/bad" + std::to_string(n++) + ".yaml";
+    std::ofstream(path) << text;
+    try {
+      LoadScenario(path);
+      ADD_FAILURE() << fragments[0] << " accepted";
+    } catch (const Error& e) {
+      const std::string what = e.what();
+      EXPECT_EQ(what.find('\n'), std::string::npos) << what;
+      EXPECT_NE(what.find(path), std::string::npos) << what;
+      for (const std::string& fragment : fragments) {
+        EXPECT_NE(what.find(fragment), std::string::npos) << fragment << " in " << what;
+      }
     }
   }
 }

@@ -31,6 +31,13 @@ void PrintDisplacement(const std::vector<DisplacementStats>& displacement) {
   for (const DisplacementStats& d : displacement) {
     std::printf("  %-12s %10.3f %10.3f\n", d.joint.c_str(), d.max_3d * 100, d.max_image);
   }
+  std::printf("median and 95th percentile of the frame-to-frame displacement:\n");
+  std::printf("  %-12s %10s %10s %10s %10s\n", "joint", "median cm", "p95 cm", "median px",
+              "p95 px");
+  for (const DisplacementStats& d : displacement) {
+    std::printf("  %-12s %10.3f %10.3f %10.3f %10.3f\n", d.joint.c_str(), d.median_3d * 100,
+                d.p95_3d * 100, d.median_image, d.p95_image);
+  }
 }
 
 }  // namespace

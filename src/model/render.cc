@@ -13,7 +13,8 @@ namespace mimic {
 namespace {
 
 // Per-sample results of rasterisation: nearest surface depth, which link,
-// and its (perspective-correct) texture coordinates.
+// its (perspective-correct) texture coordinates and, when shading, the
+// Lambert factor that multiplies its colour.
 struct SampleBuffers {
   int width = 0;
   int height = 0;
@@ -21,10 +22,11 @@ struct SampleBuffers {
   std::vector<int> link;
   std::vector<float> u, v;
   std::vector<int> triangle;  // index into the link's mesh, when asked for
+  std::vector<float> shade;   // Lambert factor, when shading
 
   // Clears for a new image; reuses the memory so that rendering a sequence
   // does not fault in tens of megabytes per frame.
-  void Reset(int w, int h, bool with_uv, bool with_triangle = false) {
+  void Reset(int w, int h, bool with_uv, bool with_triangle = false, bool with_shade = false) {
     width = w;
     height = h;
     depth.assign(size_t(w) * h, std::numeric_limits<float>::infinity());
@@ -32,6 +34,7 @@ struct SampleBuffers {
     u.resize(with_uv ? depth.size() : 0);
     v.resize(with_uv ? depth.size() : 0);
     triangle.resize(with_triangle ? depth.size() : 0);
+    shade.resize(with_shade ? depth.size() : 0);
   }
 };
 
@@ -45,18 +48,27 @@ SampleBuffers& ThreadBuffers() {
 // edge never both claim a sample: a top or left edge owns it (y down).
 bool OwnsEdgeSamples(double dx, double dy) { return dy < 0 || (dy == 0 && dx > 0); }
 
+// Fills the buffers' planes that are not empty; the Lambert factor (with
+// `ambient`) only when they have a shade plane.
 void RasteriseLink(const Camera& camera, const TriangleMesh& mesh, const Rigid3d& cam_from_link,
-                   int link_index, double near_plane, SampleBuffers* buffers) {
+                   int link_index, double near_plane, double ambient, SampleBuffers* buffers) {
   const size_t n = mesh.vertices.size();
+  const bool with_uv = !buffers->u.empty() && mesh.HasUvs();
+  const bool with_triangle = !buffers->triangle.empty();
+  const bool with_shade = !buffers->shade.empty();
+  const bool vertex_normals = with_shade && mesh.HasNormals();
   std::vector<Eigen::Vector2d> pixel(n);
   std::vector<double> depth(n);
+  // Camera-frame points and normals, only when shading.
+  std::vector<Eigen::Vector3d> point(with_shade ? n : 0);
+  std::vector<Eigen::Vector3d> normal(vertex_normals ? n : 0);
   for (size_t i = 0; i < n; ++i) {
     const Eigen::Vector3d p = cam_from_link * mesh.vertices[i];
     depth[i] = p.z();
     if (p.z() >= near_plane) pixel[i] = camera.Project(p);
+    if (with_shade) point[i] = p;
+    if (vertex_normals) normal[i] = cam_from_link.rotation * mesh.normals[i];
   }
-  const bool with_uv = !buffers->u.empty() && mesh.HasUvs();
-  const bool with_triangle = !buffers->triangle.empty();
   const int w = buffers->width;
   const int h = buffers->height;
 
@@ -64,6 +76,12 @@ void RasteriseLink(const Camera& camera, const TriangleMesh& mesh, const Rigid3d
     const Eigen::Vector3i& tri = mesh.triangles[t];
     int i0 = tri[0], i1 = tri[1], i2 = tri[2];
     if (depth[i0] < near_plane || depth[i1] < near_plane || depth[i2] < near_plane) continue;
+    // Without vertex normals, the face's: counter-clockwise seen from outside,
+    // so taken before the winding is swapped to the image's.
+    const Eigen::Vector3d face_normal =
+        with_shade && !vertex_normals
+            ? Eigen::Vector3d((point[i1] - point[i0]).cross(point[i2] - point[i0]))
+            : Eigen::Vector3d::Zero();
     Eigen::Vector2d p0 = pixel[i0], p1 = pixel[i1], p2 = pixel[i2];
     double area = (p1.x() - p0.x()) * (p2.y() - p0.y()) - (p1.y() - p0.y()) * (p2.x() - p0.x());
     if (!(std::fabs(area) > 1e-12)) continue;  // degenerate, or NaN from a bad pose
@@ -92,6 +110,22 @@ void RasteriseLink(const Camera& camera, const TriangleMesh& mesh, const Rigid3d
       uv[0] = mesh.uvs[i0];
       uv[1] = mesh.uvs[i1];
       uv[2] = mesh.uvs[i2];
+    }
+    Eigen::Vector3d pt[3] = {Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero(),
+                             Eigen::Vector3d::Zero()};
+    Eigen::Vector3d nm[3] = {Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero(),
+                             Eigen::Vector3d::Zero()};
+    if (with_shade) {
+      pt[0] = point[i0];
+      pt[1] = point[i1];
+      pt[2] = point[i2];
+      if (vertex_normals) {
+        nm[0] = normal[i0];
+        nm[1] = normal[i1];
+        nm[2] = normal[i2];
+      } else {
+        nm[0] = nm[1] = nm[2] = face_normal;
+      }
     }
 
     for (int y = y_min; y <= y_max; ++y) {
@@ -122,17 +156,27 @@ void RasteriseLink(const Camera& camera, const TriangleMesh& mesh, const Rigid3d
           buffers->u[index] = static_cast<float>(t.x());
           buffers->v[index] = static_cast<float>(t.y());
         }
+        if (with_shade) {
+          // The perspective-correct point and normal are these sums times z;
+          // that positive factor cancels in the normalised dot product.
+          const Eigen::Vector3d q = w0 * pt[0] + w1 * pt[1] + w2 * pt[2];
+          const Eigen::Vector3d m = w0 * nm[0] + w1 * nm[1] + w2 * nm[2];
+          const double norms = std::sqrt(q.squaredNorm() * m.squaredNorm());
+          const double cosine = norms > 0 ? -q.dot(m) / norms : 0.0;
+          buffers->shade[index] =
+              static_cast<float>(ambient + (1 - ambient) * std::max(0.0, cosine));
+        }
       }
     }
   }
 }
 
 void Rasterise(const Camera& camera, const Model& model, const ModelPose& pose, double near_plane,
-               SampleBuffers* buffers) {
+               double ambient, SampleBuffers* buffers) {
   MIMIC_CHECK(pose.cam_from_link.size() == model.links.size());
   for (size_t l = 0; l < model.links.size(); ++l) {
     RasteriseLink(camera, model.links[l].mesh, pose.cam_from_link[l], static_cast<int>(l),
-                  near_plane, buffers);
+                  near_plane, ambient, buffers);
   }
 }
 
@@ -178,6 +222,8 @@ bool RenderOptions::IsValid(std::string* why) const {
     problem = "supersampling must be in [1, 16], got " + std::to_string(supersampling);
   } else if (!(near_plane > 0 && std::isfinite(near_plane))) {
     problem = "near_plane must be a positive number of metres, got " + FormatNumber(near_plane);
+  } else if (!(ambient >= 0 && ambient <= 1)) {
+    problem = "ambient must be in [0, 1], got " + FormatNumber(ambient);
   }
   if (why) *why = problem;
   return problem.empty();
@@ -197,8 +243,9 @@ RenderOutput Renderer::Render(const Model& model, const ModelPose& pose,
   const int width = camera_.width;
   const int height = camera_.height;
   SampleBuffers& samples = ThreadBuffers();
-  samples.Reset(width * s, height * s, /*with_uv=*/true);
-  Rasterise(camera_.Scaled(s), model, pose, options_.near_plane, &samples);
+  const bool shaded = options_.lambert_shading;
+  samples.Reset(width * s, height * s, /*with_uv=*/true, /*with_triangle=*/false, shaded);
+  Rasterise(camera_.Scaled(s), model, pose, options_.near_plane, options_.ambient, &samples);
 
   std::vector<cv::Mat> textures(model.links.size());
   std::vector<cv::Vec3f> colors(model.links.size());
@@ -239,9 +286,11 @@ RenderOutput Renderer::Render(const Model& model, const ModelPose& pose,
           const int l = samples.link[index];
           if (l < 0) continue;
           ++hits;
-          sum += textures[l].empty()
-                     ? colors[l]
-                     : SampleTexture(textures[l], samples.u[index], samples.v[index]);
+          cv::Vec3f color = textures[l].empty()
+                                ? colors[l]
+                                : SampleTexture(textures[l], samples.u[index], samples.v[index]);
+          if (shaded) color *= samples.shade[index];
+          sum += color;
         }
       }
       // The background is taken as constant over a pixel: it is already at
@@ -262,7 +311,7 @@ void Renderer::RenderDepth(const Model& model, const ModelPose& pose, cv::Mat* d
                            cv::Mat* link_id, cv::Mat* triangle_id) const {
   SampleBuffers& samples = ThreadBuffers();
   samples.Reset(camera_.width, camera_.height, /*with_uv=*/false, triangle_id != nullptr);
-  Rasterise(camera_, model, pose, options_.near_plane, &samples);
+  Rasterise(camera_, model, pose, options_.near_plane, options_.ambient, &samples);
   depth->create(camera_.height, camera_.width, CV_32F);
   link_id->create(camera_.height, camera_.width, CV_32S);
   if (triangle_id) triangle_id->create(camera_.height, camera_.width, CV_32S);

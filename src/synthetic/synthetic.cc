@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -21,6 +22,7 @@
 #include "mimic/core/error.h"
 #include "mimic/csv_columns.h"
 #include "mimic/io/writers.h"
+#include "mimic/synthetic/camera_placement.h"
 #include "mimic/tracking/initialize.h"
 #include "mimic/tracking/ml_estimator.h"
 
@@ -128,6 +130,87 @@ cv::Mat ReadImage(const yaml::Node& field, const std::string& base_dir, cv::Size
   return image;
 }
 
+MotionSource ReadMotionSource(const yaml::Node& field, const std::string& base_dir) {
+  MotionSource source;
+  source.file = yaml::ResolvePath(base_dir, field["file"].String());
+  const yaml::Node nodes = field["joint_nodes"];
+  if (!nodes.Exists()) nodes.Fail("missing: the skeleton node of each model joint");
+  for (const std::string& joint : nodes.Keys()) source.joint_nodes[joint] = nodes[joint].String();
+  source.start = field["start"].Double(0.0);
+  if (source.start < 0) field["start"].Fail("must not be negative");
+  source.time_scale = field["time_scale"].Double(1.0);
+  if (!(source.time_scale > 0)) field["time_scale"].Fail("must be positive");
+  source.unit_scale = field["unit_scale"].Double();
+  if (!(source.unit_scale > 0)) field["unit_scale"].Fail("must be positive");
+  return source;
+}
+
+// cam_from_world for a motion-capture scenario: on the first frame's arm
+// plane (camera_placement.h), or given.
+Rigid3d PlaceCamera(const yaml::Node& field, const Scenario& s, const MotionTrack& track) {
+  const std::string mode = field["mode"].String("arm_plane");
+  if (mode == "explicit") {
+    return Rigid3d::FromVectors(field["rotation"].Vector3(), field["translation"].Vector3());
+  }
+  if (mode != "arm_plane") field["mode"].Fail("must be arm_plane or explicit, not '" + mode + "'");
+  ArmPlanePlacement options;
+  options.arm_pixels = field["arm_pixels"].Double(options.arm_pixels);
+  options.margin_pixels = field["margin_pixels"].Double(options.margin_pixels);
+  std::string why;
+  if (!options.IsValid(&why)) field.Fail(why);
+  PlacementInput input;
+  input.chain = track.joint_positions.front();
+  input.joints = track.joint_positions;
+  input.world_up = track.world_up;
+  input.body = track.root_positions.front();
+  for (const auto& [link, d] : s.dimensions) {
+    input.limb_radius = std::max({input.limb_radius, d.radius_proximal, d.radius_distal});
+  }
+  try {
+    return PlaceCameraOnArmPlane(s.camera, input, options);
+  } catch (const Error& e) {
+    field.Fail(e.what());
+  }
+}
+
+// The image effects: illumination drift, shading, motion blur, a background video.
+void ReadImageEffects(const yaml::Node& root, const std::string& base_dir, Scenario* s) {
+  std::string why;
+  if (const yaml::Node f = root["illumination"]; f.Exists()) {
+    const yaml::Node gain = f["gain"], offset = f["offset"];
+    if (gain.Exists()) {
+      if (gain.Size() != 2) gain.Fail("needs [start, end]");
+      s->illumination.gain_start = gain[0].Double();
+      s->illumination.gain_end = gain[1].Double();
+    }
+    if (offset.Exists()) {
+      if (offset.Size() != 2) offset.Fail("needs [start, end]");
+      s->illumination.offset_start = offset[0].Double();
+      s->illumination.offset_end = offset[1].Double();
+    }
+    if (!s->illumination.IsValid(&why)) f.Fail(why);
+  }
+  if (const yaml::Node f = root["shading"]; f.Exists()) {
+    s->render.lambert_shading = true;
+    s->render.ambient = f["ambient"].Double(s->render.ambient);
+    if (!s->render.IsValid(&why)) f["ambient"].Fail(why);
+  }
+  if (const yaml::Node f = root["motion_blur"]; f.Exists()) {
+    s->motion_blur.samples = f["samples"].Int();
+    s->motion_blur.shutter = f["shutter"].Double();
+    if (!s->motion_blur.IsValid(&why)) f.Fail(why);
+  }
+  if (const yaml::Node f = root["background_video"]; f.Exists()) {
+    const std::string path = yaml::ResolvePath(base_dir, f.String());
+    try {
+      s->background_video =
+          std::make_shared<BackgroundVideo>(path, cv::Size(s->camera.width, s->camera.height));
+    } catch (const Error& e) {
+      f.Fail(e.what());
+    }
+  }
+}
+
 void WriteCsvHeader(std::ofstream& out, const char* header, const std::string& path) {
   if (!out) throw Error(path + ": cannot be written");
   out << header << '\n';
@@ -165,6 +248,17 @@ void RenderFrames(const Scenario& scenario, const fs::path& frames_dir,
   work();
   for (std::thread& t : pool) t.join();
   if (error) std::rethrow_exception(error);
+}
+
+// The P-th percentile of VALUES (0 when empty), interpolating linearly
+// between ranks as numpy.percentile does by default.
+double Percentile(std::vector<double> values, double p) {
+  if (values.empty()) return 0;
+  std::sort(values.begin(), values.end());
+  const double rank = p / 100 * (values.size() - 1);
+  const size_t below = static_cast<size_t>(std::floor(rank));
+  const size_t above = std::min(below + 1, values.size() - 1);
+  return values[below] + (rank - below) * (values[above] - values[below]);
 }
 
 // Only what mimic-synth itself wrote may be replaced: a recorded folder with
@@ -207,6 +301,35 @@ Scenario LoadScenario(const std::string& path) {
   s.name = root["name"].String(fs::path(path).stem().string());
   const yaml::Node model_field = root["model"];
   const Model model = LoadModel(yaml::ResolvePath(base_dir, model_field.String()));
+  s.frames = root["frames"].Int(s.frames);
+  if (s.frames < 1 || s.frames > 1000000) root["frames"].Fail("must be in [1, 1000000]");
+  s.fps = root["fps"].Double(s.fps);
+  if (!(s.fps > 0)) root["fps"].Fail("must be positive");
+
+  // Motion capture: the skeleton gives the link lengths, so it is read first.
+  const yaml::Node motion_field = root["motion"];
+  MotionTrack track;
+  if (motion_field.Exists()) {
+    if (root["trajectory"].Exists())
+      motion_field.Fail("give either trajectory or motion, not both");
+    auto motion = std::make_shared<ScenarioMotion>();
+    motion->source = ReadMotionSource(motion_field, base_dir);
+    try {
+      motion->clip = std::make_shared<MotionClip>(MotionClip::Load(motion->source.file));
+      track = SampleMotion(*motion->clip, motion->source, model, s.frames, s.fps);
+      for (const Link& link : model.links) {
+        const std::string& node = motion->source.joint_nodes.at(link.joint);
+        const Rigid3d world_from_node = motion->clip->WorldFromNode(node, track.times[0]);
+        motion->link_nodes.push_back(node);
+        motion->node_from_link.push_back(
+            world_from_node.rotation.transpose() *
+            track.world_from_link[0][motion->link_nodes.size() - 1].rotation);
+      }
+    } catch (const Error& e) {
+      motion_field.Fail(e.what());
+    }
+    s.motion = motion;
+  }
 
   const yaml::Node dims = root["dimensions"];
   if (dims.Exists()) {
@@ -216,7 +339,13 @@ Scenario LoadScenario(const std::string& path) {
       const int index = model.LinkIndex(link);
       if (index < 0) d["link"].Fail("unknown link '" + link + "'");
       LinkDimensions value = DimensionsOf(model.links[index]);
-      value.length = d["length"].Double();
+      if (s.motion) {
+        if (d["length"].Exists())
+          d["length"].Fail("comes from the motion's skeleton; give radii only");
+        value.length = track.link_lengths[index];
+      } else {
+        value.length = d["length"].Double();
+      }
       value.radius_proximal = d["radius_proximal"].Double(value.radius_proximal);
       value.radius_distal = d["radius_distal"].Double(value.radius_distal);
       if (!(value.length > 0)) d["length"].Fail("must be positive");
@@ -225,10 +354,25 @@ Scenario LoadScenario(const std::string& path) {
       s.dimensions[link] = value;
     }
   }
+  if (s.motion) {  // every link as long as its bone
+    for (size_t l = 0; l < model.links.size(); ++l) {
+      LinkDimensions value = DimensionsOf(model.links[l]);
+      value.length = track.link_lengths[l];
+      s.dimensions.emplace(model.links[l].name, value);
+    }
+  }
   s.model = ScaleModel(model, s.dimensions);
   for (const Link& link : s.model.links) s.dimensions.emplace(link.name, DimensionsOf(link));
 
   s.camera = LoadCamera(yaml::ResolvePath(base_dir, root["camera"].String()));
+  const yaml::Node placement = root["camera_placement"];
+  if (s.motion) {
+    auto motion = std::make_shared<ScenarioMotion>(*s.motion);
+    motion->cam_from_world = PlaceCamera(placement, s, track);
+    s.motion = motion;
+  } else if (placement.Exists()) {
+    placement.Fail("is for motion capture; a trajectory is already in the camera frame");
+  }
 
   s.appearance.resize(s.model.links.size());
   const yaml::Node appearance = root["appearance"];
@@ -249,10 +393,6 @@ Scenario LoadScenario(const std::string& path) {
     s.background = ReadImage(root["background"], base_dir, {s.camera.width, s.camera.height});
   }
 
-  s.frames = root["frames"].Int(s.frames);
-  if (s.frames < 1 || s.frames > 1000000) root["frames"].Fail("must be in [1, 1000000]");
-  s.fps = root["fps"].Double(s.fps);
-  if (!(s.fps > 0)) root["fps"].Fail("must be positive");
   s.noise_sigma = root["noise_sigma"].Double(0.0);
   if (s.noise_sigma < 0) root["noise_sigma"].Fail("must not be negative");
   const int seed = root["seed"].Int(1);
@@ -262,8 +402,10 @@ Scenario LoadScenario(const std::string& path) {
   s.render.supersampling = root["supersampling"].Int(s.render.supersampling);
   if (!s.render.IsValid()) root["supersampling"].Fail("must be in [1, 16]");
 
+  ReadImageEffects(root, base_dir, &s);
+  if (s.motion) return s;
   const yaml::Node t = root["trajectory"];
-  if (!t.Exists()) t.Fail("missing");
+  if (!t.Exists()) t.Fail("missing (or give motion:)");
   Trajectory& trajectory = s.trajectory;
   trajectory.initial = ZeroArticulation(s.model);
   trajectory.initial.cam_from_root =
@@ -314,12 +456,36 @@ Scenario LoadScenario(const std::string& path) {
   return s;
 }
 
+ModelPose Scenario::PoseAt(double frame) const {
+  if (!motion) return ForwardKinematics(model, trajectory.At(model, frame));
+  // The clip at this frame's time, held at its ends (motion blur's first and
+  // last sub-frames may reach past them).
+  const MotionSource& source = motion->source;
+  const double t =
+      std::clamp(source.start + frame * source.time_scale / fps, 0.0, motion->clip->duration());
+  ModelPose pose;
+  for (size_t l = 0; l < model.links.size(); ++l) {
+    const Rigid3d world_from_node = motion->clip->WorldFromNode(motion->link_nodes[l], t);
+    const Rigid3d world_from_link(world_from_node.rotation * motion->node_from_link[l],
+                                  source.unit_scale * world_from_node.translation);
+    pose.cam_from_link.push_back(motion->cam_from_world * world_from_link);
+  }
+  return pose;
+}
+
 cv::Mat RenderScenarioFrame(const Scenario& scenario, const Renderer& renderer, int frame) {
-  const ModelPose pose =
-      ForwardKinematics(scenario.model, scenario.trajectory.At(scenario.model, frame));
-  const RenderOutput out =
-      renderer.Render(scenario.model, pose, scenario.appearance, scenario.background);
-  cv::Mat image = out.image;
+  const cv::Mat background =
+      scenario.background_video ? scenario.background_video->Frame(frame) : scenario.background;
+  std::vector<cv::Mat> renders;
+  for (const double t : scenario.motion_blur.SampleTimes(frame)) {
+    renders.push_back(
+        renderer.Render(scenario.model, scenario.PoseAt(t), scenario.appearance, background).image);
+  }
+  cv::Mat image = renders.size() == 1 ? renders[0] : AverageImages(renders);
+  if (scenario.illumination.Active()) {
+    ApplyIllumination(&image, scenario.illumination.GainAt(frame, scenario.frames),
+                      scenario.illumination.OffsetAt(frame, scenario.frames));
+  }
   if (!scenario.color) cv::cvtColor(image, image, cv::COLOR_BGR2GRAY);
   if (scenario.noise_sigma > 0) {
     GaussianNoise noise(SplitMix64(uint64_t(scenario.seed) * 0x100000001b3ULL + uint64_t(frame)));
@@ -335,9 +501,7 @@ cv::Mat RenderScenarioFrame(const Scenario& scenario, const Renderer& renderer, 
 std::vector<std::vector<JointPosition>> ScenarioJointTrack(const Scenario& scenario) {
   std::vector<std::vector<JointPosition>> track;
   for (int k = 0; k < scenario.frames; ++k) {
-    const ModelPose pose =
-        ForwardKinematics(scenario.model, scenario.trajectory.At(scenario.model, k));
-    track.push_back(JointPositions(scenario.model, pose));
+    track.push_back(JointPositions(scenario.model, scenario.PoseAt(k)));
   }
   return track;
 }
@@ -346,15 +510,23 @@ std::vector<DisplacementStats> MeasureDisplacement(
     const Camera& camera, const std::vector<std::vector<JointPosition>>& track) {
   std::vector<DisplacementStats> stats;
   if (track.empty()) return stats;
-  for (const JointPosition& j : track[0]) stats.push_back({j.name, 0, 0});
-  for (size_t k = 1; k < track.size(); ++k) {
-    for (size_t j = 0; j < stats.size(); ++j) {
+  for (size_t j = 0; j < track[0].size(); ++j) {
+    std::vector<double> steps_3d, steps_image;
+    for (size_t k = 1; k < track.size(); ++k) {
       const Eigen::Vector3d& a = track[k - 1][j].position_in_cam;
       const Eigen::Vector3d& b = track[k][j].position_in_cam;
-      stats[j].max_3d = std::max(stats[j].max_3d, (b - a).norm());
-      stats[j].max_image =
-          std::max(stats[j].max_image, (camera.Project(b) - camera.Project(a)).norm());
+      steps_3d.push_back((b - a).norm());
+      steps_image.push_back((camera.Project(b) - camera.Project(a)).norm());
     }
+    DisplacementStats d;
+    d.joint = track[0][j].name;
+    d.max_3d = Percentile(steps_3d, 100);
+    d.median_3d = Percentile(steps_3d, 50);
+    d.p95_3d = Percentile(steps_3d, 95);
+    d.max_image = Percentile(steps_image, 100);
+    d.median_image = Percentile(steps_image, 50);
+    d.p95_image = Percentile(steps_image, 95);
+    stats.push_back(d);
   }
   return stats;
 }
@@ -413,7 +585,7 @@ GenerationReport GenerateSequence(const Scenario& scenario, const std::string& o
 
     ModelPose previous;
     for (int k = 0; k < scenario.frames; ++k) {
-      const ModelPose pose = ForwardKinematics(model, scenario.trajectory.At(model, k));
+      const ModelPose pose = scenario.PoseAt(k);
       // Projected whatever the depth; the tracker's rows have NaN behind the camera.
       for (const JointPosition& j : track[k]) {
         WriteJointRow(joints, k, j.name, j.position_in_cam,

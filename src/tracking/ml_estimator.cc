@@ -128,7 +128,11 @@ std::vector<double> InverseSigmas(const ImagePyramid& frame, int level,
             : Eigen::Matrix3d::Zero();
     const double variance = IntensityErrorVariance(
         p.source->gradient[level], ProjectionJacobian(camera, moved), position, normal, options);
-    inverse[i] = 1.0 / std::sqrt(variance);
+    // A point the motion takes behind the camera has no error model (its
+    // projection's Jacobian is not finite): it gets no weight, rather than
+    // a NaN that fails the whole solve.
+    const double weight = 1.0 / std::sqrt(variance);
+    inverse[i] = std::isfinite(weight) ? weight : 0.0;
   }
   return inverse;
 }
@@ -297,6 +301,9 @@ EstimateSummary EstimateLinkMotion(const ImagePyramid& frame,
   for (int i = 0; i < n; ++i) {
     if (residuals[i] == 0 && j.row(i).isZero()) continue;  // left the image
     const double fd = residuals[i] / inverse_sigma[i];
+    // A point the final motion sends nowhere (a non-finite projection) says
+    // nothing about the fit; counted, it made the frame's RMS NaN.
+    if (!std::isfinite(fd) || !j.row(i).allFinite()) continue;
     sum2 += fd * fd;
     ++used;
   }

@@ -32,7 +32,7 @@ SYSTEM_HEADERS = [
     (re.compile(r"^(libv4l2\.h|linux/videodev2\.h)$"), {"io"}, "V4L2"),
     (re.compile(r"^urdf"), {"robot"}, "urdfdom"),
     (re.compile(r"^(sys/socket\.h|netinet/|arpa/|netdb\.h)"), {"teleop"}, "sockets"),
-    (re.compile(r"^assimp/"), {"model"}, "assimp"),
+    (re.compile(r"^assimp/"), {"model", "synthetic"}, "assimp"),
     (re.compile(r"^opencv2/highgui"), {"ui", "commands"}, "OpenCV highgui"),
     (re.compile(r"^opencv2/calib3d"), {"calibration"}, "OpenCV calib3d"),
     (re.compile(r"^CLI/"), {"commands"}, "CLI11"),

@@ -146,6 +146,24 @@ class SynthCliTest:
             assert abs(printed[joint][0] - cm) <= 6e-4, joint
             assert abs(printed[joint][1] - px) <= 6e-4, joint
 
+    def test_printed_percentiles_match_the_ground_truth(self):
+        self.assert_succeeded(self.short_run)
+        lines = self.short_run.stdout.splitlines()
+        start = lines.index("median and 95th percentile of the frame-to-frame displacement:")
+        assert lines[start + 1].split() == ["joint", "median", "cm", "p95", "cm", "median", "px",
+                                            "p95", "px"]
+        track = csv_files.read_joints(os.path.join(self.short, "ground_truth", "joints.csv"))
+        for line, (joint, xyz) in zip(lines[start + 2:], track.positions.items()):
+            fields = line.split()
+            assert fields[0] == joint
+            step_cm = np.linalg.norm(np.diff(xyz, axis=0), axis=1) * 100
+            uv = np.column_stack([track.columns[joint]["u"], track.columns[joint]["v"]])
+            step_px = np.linalg.norm(np.diff(uv, axis=0), axis=1)
+            expected = [np.percentile(step_cm, 50), np.percentile(step_cm, 95),
+                        np.percentile(step_px, 50), np.percentile(step_px, 95)]
+            for printed, value in zip(fields[1:], expected):
+                assert abs(float(printed) - value) <= 6e-4, (joint, printed, value)
+
     def test_stats_only_renders_nothing(self):
         self.assert_succeeded(self.short_run)
         cwd = self.case_dir()

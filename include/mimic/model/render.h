@@ -8,6 +8,10 @@
 // and triangles are filled as straight-edged in the image; with the fine
 // meshes used for limbs the error of that approximation is far below a
 // pixel. Texture coordinates are interpolated perspective-correctly.
+//
+// Optionally, surfaces are shaded by a light at the camera (Lambert), so that
+// a limb is brightest where it faces the camera and its brightness changes as
+// it turns; by default colours are unlit.
 #pragma once
 
 #include <opencv2/core.hpp>
@@ -22,6 +26,15 @@ namespace mimic {
 struct RenderOptions {
   int supersampling = 3;     // samples per pixel along each axis; odd puts one at the centre
   double near_plane = 0.01;  // metres; triangles with a vertex nearer are skipped
+  // Lambert shading from a light at the camera centre (no falloff with
+  // distance): each sample's colour is multiplied by
+  //   ambient + (1 - ambient) * max(0, n . l)
+  // with n the outward surface normal (the mesh's vertex normals interpolated
+  // perspective-correctly, else the triangle's normal) and l the unit vector
+  // from the surface point to the camera. The background is not shaded. Off,
+  // the image is exactly the unlit one.
+  bool lambert_shading = false;
+  double ambient = 0.3;  // in [0, 1]: the brightness of a surface seen edge-on
   // False, with the offending option named in *WHY, when a value is out of range.
   bool IsValid(std::string* why = nullptr) const;
 };

@@ -6,12 +6,15 @@
 #include <Eigen/Core>
 #include <atomic>
 #include <map>
+#include <memory>
 #include <string>
 #include <vector>
 
 #include "mimic/core/camera.h"
 #include "mimic/model/model.h"
 #include "mimic/model/render.h"
+#include "mimic/synthetic/image_effects.h"
+#include "mimic/synthetic/motion_capture.h"
 
 namespace mimic {
 
@@ -43,6 +46,19 @@ struct Trajectory {
   Articulation At(const Model& model, double frame) const;
 };
 
+// A scenario's `motion:` block: a motion-capture clip drives the links, seen
+// by a camera at cam_from_world (its `camera_placement:`).
+struct ScenarioMotion {
+  MotionSource source;
+  std::shared_ptr<const MotionClip> clip;
+  Rigid3d cam_from_world;
+  // Per link: its proximal joint's node and the constant rotation from that
+  // node's frame to the link's (SampleMotion's), so a pose at any time is
+  // the node's frame turned by it: cheap enough for every sub-frame.
+  std::vector<std::string> link_nodes;
+  std::vector<Eigen::Matrix3d> node_from_link;
+};
+
 struct Scenario {
   std::string name;
   std::string source_path;  // the scenario file, for messages
@@ -51,24 +67,35 @@ struct Scenario {
   Camera camera;
   std::vector<LinkAppearance> appearance;  // one per link
   cv::Mat background;
-  Trajectory trajectory;
+  Trajectory trajectory;                         // unless `motion` is set
+  std::shared_ptr<const ScenarioMotion> motion;  // set: motion capture drives the links
   int frames = 100;
   double fps = 30;         // frame rate the sequence stands for
   double noise_sigma = 0;  // grey levels, per channel, per pixel
   unsigned seed = 1;
-  bool color = true;  // false: frames are single-channel grey
-  RenderOptions render;
+  bool color = true;     // false: frames are single-channel grey
+  RenderOptions render;  // lambert_shading: the `shading:` effect
+  // The other image effects, each off by default.
+  IlluminationDrift illumination;
+  MotionBlur motion_blur;
+  std::shared_ptr<const BackgroundVideo> background_video;  // set: replaces `background`
+
+  // Where every link is at FRAME (fractional between frames: motion blur's
+  // sub-frame renders), from the trajectory or the motion capture.
+  ModelPose PoseAt(double frame) const;
 };
 
 // Reads a scenario file (YAML, see README "Scenario file"); paths inside are
 // relative to it. Throws mimic::Error naming the file and the field.
 Scenario LoadScenario(const std::string& path);
 
-// Per-joint maxima over the sequence of the frame-to-frame displacement.
+// Per joint, the frame-to-frame displacement over the sequence: its
+// largest, median and 95th percentile (linear interpolation between ranks,
+// as numpy.percentile's default); 0 for a single frame.
 struct DisplacementStats {
   std::string joint;
-  double max_3d = 0;     // metres
-  double max_image = 0;  // pixels
+  double max_3d = 0, median_3d = 0, p95_3d = 0;           // metres
+  double max_image = 0, median_image = 0, p95_image = 0;  // pixels
 };
 
 struct GenerationReport {

@@ -44,6 +44,11 @@ bool TrackerOptions::IsValid(std::string* why) const {
   } else if (!(lost_residual_rms > 0)) {
     problem = "lost_residual_rms must be a positive number of grey levels, got " +
               FormatNumber(lost_residual_rms);
+  } else if (!(refresh_fraction >= 0 && refresh_fraction <= 1)) {
+    problem = "refresh_fraction must be in [0, 1], got " + FormatNumber(refresh_fraction);
+  } else if (!(refresh_max_residual > 0)) {
+    problem = "refresh_max_residual must be a positive number of grey levels, got " +
+              FormatNumber(refresh_max_residual);
   } else if (!(visibility_depth_tolerance > 0)) {
     problem = "visibility_depth_tolerance must be a positive number of metres, got " +
               FormatNumber(visibility_depth_tolerance);
@@ -120,6 +125,7 @@ FrameEstimate Tracker::Initialise(const cv::Mat& grey, const InitData& init, dou
                   " (is it in view and textured? lower the gradient threshold?)");
     }
   }
+  given_points_ = count;
   texture_ = ProjectTexture(model_, camera_, pose_, grey);
   last_motion_.assign(model_.links.size(), LinkMotion{});
   covariance_.assign(model_.links.size(), Eigen::Matrix<double, 6, 6>::Zero());
@@ -158,9 +164,11 @@ FrameEstimate Tracker::Track(const cv::Mat& grey, int frame, double timestamp) {
   const ModelPose predicted = Predict(frame);
   RenderVisibility(predicted, &e.ms_visibility);
   std::vector<EstimateSummary> summaries(model_.links.size());
+  std::vector<int> visible(model_.links.size());
   for (int l = 0; l < static_cast<int>(model_.links.size()); ++l) {  // parents before children
     const Rigid3d start = StartOnParent(l, predicted);
     const std::vector<PointObservation> seen = GatherVisible(l, predicted, start, &e.ms_visibility);
+    visible[l] = static_cast<int>(seen.size());
     LinkMotion motion;
     summaries[l] = Estimate(l, pyramid, seen, start, &motion, &e.ms_solve);
     pose_.cam_from_link[l] = Apply(l, motion, summaries[l], start);
@@ -169,10 +177,46 @@ FrameEstimate Tracker::Track(const cv::Mat& grey, int frame, double timestamp) {
   // A lost estimate is not trusted: the next frame starts from the last good
   // pose, and the record reports that pose, never garbage.
   if (e.status == TrackStatus::kLost) pose_ = previous;
+  if (e.status == TrackStatus::kOk) RefreshPoints(grey, visible, summaries, &e);
   Record(frame, timestamp, previous, summaries, &e);
   KeepForPrediction(e);
   e.ms_total = total.ElapsedMs();
   return e;
+}
+
+// New observation points for the links that turned away from the camera:
+// selected on the surface seen now, with this frame's intensities and
+// gradients as their reference; the link's old points are retired.
+void Tracker::RefreshPoints(const cv::Mat& grey, const std::vector<int>& visible,
+                            const std::vector<EstimateSummary>& summaries, FrameEstimate* e) {
+  std::vector<bool> refresh(model_.links.size(), false);
+  bool any = false;
+  for (size_t l = 0; l < model_.links.size(); ++l) {
+    refresh[l] = visible[l] < options_.refresh_fraction * given_points_[l] &&
+                 summaries[l].residual_rms < options_.refresh_max_residual;
+    any = any || refresh[l];
+  }
+  if (!any) return;
+  const ScopedTimer timer(&e->ms_visibility);
+  const ImagePyramid pyramid(grey, camera_, options_.pyramid_levels, /*with_gradients=*/true,
+                             options_.smoothing_sigma);
+  std::vector<ObservationPoint> fresh =
+      SelectObservationPoints(model_, pose_, pyramid, options_.points);
+  std::vector<ObservationPoint> kept;
+  for (ObservationPoint& p : points_) {
+    if (!refresh[p.link]) kept.push_back(std::move(p));
+  }
+  std::vector<int> count(model_.links.size(), 0);
+  for (ObservationPoint& p : fresh) {
+    if (refresh[p.link]) {
+      ++count[p.link];
+      kept.push_back(std::move(p));
+    }
+  }
+  for (size_t l = 0; l < model_.links.size(); ++l) {
+    if (refresh[l]) given_points_[l] = count[l];
+  }
+  points_ = std::move(kept);
 }
 
 // The frame as the estimator compares it: smoothed, at every level, without

@@ -32,6 +32,15 @@ struct TrackerOptions {
   int min_points = 20;                       // per link; fewer and the frame is lost
   double lost_residual_rms = 30;             // grey levels; a larger RMS frame difference is lost
   double visibility_depth_tolerance = 0.01;  // metres between a point and the rendered surface
+  // Observation points follow the surface: after a good frame, a link whose
+  // visible points have fallen below this fraction of those it was last
+  // given (it turned away) gets new ones, selected as in step 3 from this
+  // frame at the estimated pose. 0: never (the first frame's points only).
+  double refresh_fraction = 0.5;
+  // ... and only when that link's estimate fits well: its RMS frame
+  // difference below this (grey levels), so that a doubtful pose does not
+  // become the new points' reference.
+  double refresh_max_residual = 8;
   // False, with the offending option named in *WHY ("pyramid_levels must be
   // in [1, 6], got 0"; those of `points` and `estimator` as "points.NAME",
   // "estimator.NAME"), when a value is out of range.
@@ -132,6 +141,8 @@ class Tracker {
   void Record(int frame, double timestamp, const ModelPose& previous,
               const std::vector<EstimateSummary>& summaries, FrameEstimate* e) const;
   void KeepForPrediction(const FrameEstimate& record);
+  void RefreshPoints(const cv::Mat& grey, const std::vector<int>& visible,
+                     const std::vector<EstimateSummary>& summaries, FrameEstimate* e);
 
   Model model_;
   Camera camera_;
@@ -144,6 +155,7 @@ class Tracker {
   int last_frame_ = 0, last_step_ = 1;
   std::vector<Eigen::Matrix<double, 6, 6>> covariance_;  // per link, of its last estimate
   std::vector<ObservationPoint> points_;
+  std::vector<int> given_points_;  // per link: how many points it was last given
   ModelTexture texture_;
   VisibilityView view_;  // reused, so that frames do not fault in new pages
 };

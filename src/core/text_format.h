@@ -1,6 +1,7 @@
-// Numbers as text, written one way everywhere. Internal to the library.
+// Numbers and messages as text, written one way everywhere. Internal to the library.
 #pragma once
 
+#include <algorithm>
 #include <cstdio>
 #include <string>
 
@@ -20,6 +21,15 @@ inline std::string FormatCsvNumber(double value) {
   char buffer[32];
   std::snprintf(buffer, sizeof buffer, "%.9g", value);
   return buffer;
+}
+
+// A library's message (assimp's, urdfdom's) as one line of ours: line breaks
+// become spaces, trailing spaces go; "no reason given" when nothing is left.
+inline std::string OneLine(std::string text) {
+  std::replace(text.begin(), text.end(), '\n', ' ');
+  std::replace(text.begin(), text.end(), '\r', ' ');
+  while (!text.empty() && text.back() == ' ') text.pop_back();
+  return text.empty() ? "no reason given" : text;
 }
 
 }  // namespace mimic

@@ -13,6 +13,7 @@
 #include <system_error>
 #include <utility>
 
+#include "core/text_format.h"
 #include "mimic/core/check.h"
 #include "mimic/core/error.h"
 
@@ -43,13 +44,6 @@ void RepairNormals(TriangleMesh* mesh) {
     // vector keeps the "normals are unit" promise.
     n = sums[i].norm() > 0 ? sums[i].normalized() : Eigen::Vector3d::UnitZ();
   }
-}
-
-std::string OneLine(std::string text) {
-  std::replace(text.begin(), text.end(), '\n', ' ');
-  std::replace(text.begin(), text.end(), '\r', ' ');
-  while (!text.empty() && text.back() == ' ') text.pop_back();
-  return text.empty() ? "no reason given" : text;
 }
 
 Eigen::Matrix4d ToEigen(const aiMatrix4x4& m) {

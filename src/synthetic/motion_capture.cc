@@ -17,13 +17,6 @@
 namespace mimic {
 namespace {
 
-std::string OneLine(std::string text) {
-  std::replace(text.begin(), text.end(), '\n', ' ');
-  std::replace(text.begin(), text.end(), '\r', ' ');
-  while (!text.empty() && text.back() == ' ') text.pop_back();
-  return text.empty() ? "no reason given" : text;
-}
-
 // A node's frame without its scale; false when it is scaled or sheared.
 bool RigidFromMatrix(const aiMatrix4x4& m, Rigid3d* rigid) {
   Eigen::Matrix3d r;

@@ -1,6 +1,6 @@
 #!/usr/bin/python3
-"""robustness.py: generate, track and score every real-motion scenario, one
-table (mimic_analysis/robustness.py; --help for the command line)."""
+"""robustness.py: generate, track and score every real-motion scenario, two
+tables (mimic_analysis/robustness.py; --help for the command line)."""
 
 import sys
 

@@ -54,7 +54,7 @@ mimic_module(model
 
 mimic_module(tracking
   SOURCES tracking/image_pyramid.cc tracking/initialize.cc tracking/observation_points.cc
-          tracking/ml_estimator.cc tracking/tracker.cc
+          tracking/joint_uncertainty.cc tracking/ml_estimator.cc tracking/tracker.cc
   PUBLIC mimic_core mimic_model
   PRIVATE Ceres::ceres opencv_imgproc)
 

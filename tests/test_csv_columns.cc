@@ -2,6 +2,7 @@
 // header must match it, and what the writers write must be it.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -66,10 +67,15 @@ TEST(CsvColumns, WritersWriteTheDefinedHeaders) {
        {"joints.csv", "motion.csv", "poses.csv", "stats.csv", "robot_joints.csv"}) {
     EXPECT_EQ(FirstLine(dir + "/" + file), defined.at(file)) << file;
   }
+  // The ground truth's joints.csv: the defined columns through v, the first
+  // of them, so that a reader of the tracker's file reads it too.
+  EXPECT_EQ(GroundTruthJointsHeader(), "frame,joint,x,y,z,u,v");
+  EXPECT_EQ(defined.at("joints.csv").rfind(GroundTruthJointsHeader() + ",", 0), 0u);
 }
 
 // The rows the tracker and the ground truth share: FormatCsvNumber's %.9g,
-// and no pixel for a joint behind the camera.
+// and no pixel for a joint behind the camera; the tracker's rows add the
+// uncertainty, nan where it is not known.
 TEST(CsvRows, RowWritersWriteTheDefinedColumns) {
   Model model;
   Link link;
@@ -81,9 +87,28 @@ TEST(CsvRows, RowWritersWriteTheDefinedColumns) {
   camera.width = camera.height = 10;
   camera.fx = camera.fy = 10;
   camera.cx = camera.cy = 5;
-  std::ostringstream joints, poses, motion;
-  WriteJointRows(joints, 7, {{"j", {0.1, -0.2, 2}}, {"k", {1, 1, -1}}}, camera);
-  EXPECT_EQ(joints.str(), "7,j,0.1,-0.2,2,5.5,4\n7,k,1,1,-1,nan,nan\n");
+  std::ostringstream joints, unknown, truth, poses, motion;
+  JointUncertainty known;
+  known.sigma = {0.001, 0.0025, 0.0125};
+  known.sigma_px = 0.75;
+  const std::vector<JointPosition> positions = {{"j", {0.1, -0.2, 2}}, {"k", {1, 1, -1}}};
+  WriteJointRows(joints, 7, positions, {known, JointUncertainty{}}, camera);
+  EXPECT_EQ(joints.str(),
+            "7,j,0.1,-0.2,2,5.5,4,0.001,0.0025,0.0125,0.75\n"
+            "7,k,1,1,-1,nan,nan,nan,nan,nan,nan\n");
+  WriteJointRows(unknown, 7, positions, {}, camera);
+  EXPECT_EQ(unknown.str(),
+            "7,j,0.1,-0.2,2,5.5,4,nan,nan,nan,nan\n"
+            "7,k,1,1,-1,nan,nan,nan,nan,nan,nan\n");
+  // The ground truth's row: the columns of GroundTruthJointsHeader.
+  WriteJointRow(truth, 7, "j", {0.1, -0.2, 2}, {5.5, 4});
+  EXPECT_EQ(truth.str(), "7,j,0.1,-0.2,2,5.5,4\n");
+  // As many fields as their headers have columns.
+  auto count = [](const std::string& line) {
+    return std::count(line.begin(), line.end(), ',') + 1;
+  };
+  EXPECT_EQ(count(joints.str().substr(0, joints.str().find('\n'))), count(kJointsHeader));
+  EXPECT_EQ(count(truth.str()), count(GroundTruthJointsHeader()));
   ModelPose pose;
   pose.cam_from_link.push_back(Rigid3d::FromVectors({0, 0, 0.5}, {1.0 / 3, 0, 1}));
   WritePoseRows(poses, 7, model, pose);

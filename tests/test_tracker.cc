@@ -516,7 +516,10 @@ std::pair<int, double> TrackRollingForearm(const TrackerOptions& options) {
 TEST(Tracker, PointsFollowALinkThatTurnsHalfAboutItsAxis) {
   const auto [ok, worst] = TrackRollingForearm(TrackerOptions{});
   EXPECT_EQ(ok, 90);
-  EXPECT_LT(worst, 5e-3);  // 3.8 mm measured: the refreshed references carry the pose's error
+  // 5.2 mm measured (3.8 without estimating the illumination, whose gain and
+  // bias take up a little of the roll): the refreshed references carry the
+  // pose's error.
+  EXPECT_LT(worst, 6e-3);
   RecordProperty("max_joint_error_mm", std::to_string(worst * 1e3));
   // Without the refresh the first frame's points turn away and the track is lost.
   TrackerOptions first_points_only;
@@ -814,6 +817,12 @@ TEST(TrackWriter, WritesOneCompleteRowPerFrameAndKeyAtOnce) {
     e.message = k == 0 ? "" : "why, with a comma\nand a newline";
     e.pose = TruePose(s, k);
     e.joints = JointPositions(s.model, e.pose);
+    for (size_t j = 0; j < e.joints.size(); ++j) {
+      JointUncertainty u;
+      u.sigma = Eigen::Vector3d(0.001, 0.002, 0.004) * double(1 + j + k);
+      u.sigma_px = 0.5 * double(1 + j + k);
+      e.joint_uncertainty.push_back(u);
+    }
     e.motion.assign(links, LinkMotion{});
     e.motion[0].translation = Eigen::Vector3d(0.001 * k, -0.002, 0.003);
     e.motion[1].rotation = Eigen::Vector3d(0.01, 0.02 * k, -0.03);
@@ -857,6 +866,11 @@ TEST(TrackWriter, WritesOneCompleteRowPerFrameAndKeyAtOnce) {
       EXPECT_NEAR(std::stod(f[4]), p.z(), 1e-8);
       EXPECT_NEAR(std::stod(f[5]), uv.x(), 1e-5);
       EXPECT_NEAR(std::stod(f[6]), uv.y(), 1e-5);
+      const JointUncertainty& u = e.joint_uncertainty[j];
+      EXPECT_NEAR(std::stod(f[7]), u.sigma.x(), 1e-12);
+      EXPECT_NEAR(std::stod(f[8]), u.sigma.y(), 1e-12);
+      EXPECT_NEAR(std::stod(f[9]), u.sigma.z(), 1e-12);
+      EXPECT_NEAR(std::stod(f[10]), u.sigma_px, 1e-9);
     }
     const std::vector<std::string> pose_lines = Lines(ReadText(dir + "/poses.csv"));
     const std::vector<std::string> motion_lines = Lines(ReadText(dir + "/motion.csv"));

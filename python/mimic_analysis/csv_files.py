@@ -75,8 +75,13 @@ def _schema(name: str, key: Optional[str], text: Tuple[str, ...] = (),
 
 
 # Positions in metres in the camera frame; more columns (image u,v in pixels,
-# ...) may follow, as the contract allows.
-JOINTS = _schema("joints.csv", key="joint")
+# ...) may follow, as the contract allows. mimic-track adds each joint's
+# uncertainty: the standard deviation of x, y, z (m) and of its image position
+# along the 1-sigma ellipse's longer axis (px), nan where not known (sigma_px
+# behind the camera); the ground truth has none.
+SIGMA_COLUMNS = ("sigma_x", "sigma_y", "sigma_z")
+SIGMA_PX_COLUMN = "sigma_px"
+JOINTS = _schema("joints.csv", key="joint", unknown=SIGMA_COLUMNS + (SIGMA_PX_COLUMN,))
 # cam_from_link: translation (m) and rotation vector (rad).
 POSES = _schema("poses.csv", key="link")
 # Each link's motion from frame k-1 to k (zero at frame 0): dT (m), dR (rad).
@@ -89,7 +94,7 @@ STATS = _schema("stats.csv", key=None, text=("status", "message"),
                 unknown=("capture_time", "latency_ms"))
 # ok: tracked; lost: the tracker reports having lost the target; skipped:
 # deliberately not processed (so joints.csv may have no row for it).
-STATUSES = ("ok", "lost", "skipped")
+STATUSES = ("ok", "recovered", "partial", "lost", "skipped")
 SCHEMAS = {s.name: s for s in (JOINTS, POSES, MOTION, STATS)}
 
 
@@ -223,10 +228,29 @@ def read_csv(path: str, schema: Schema) -> Table:
 
 class JointTrack(NamedTuple):
     """joints.csv as tracks: frames (F,) ints; positions: joint -> (F, 3) metres;
-    columns: joint -> {extra column -> (F,)} (e.g. u, v in pixels)."""
+    columns: joint -> {extra column -> (F,)} (e.g. u, v in pixels; the
+    tracker's sigma_x, sigma_y, sigma_z, sigma_px: see sigma())."""
     frames: np.ndarray
     positions: Dict[str, np.ndarray]
     columns: Dict[str, Dict[str, np.ndarray]]
+
+    def has_sigma(self) -> bool:
+        """Whether the file has the uncertainty columns (the tracker's do, the
+        ground truth's and older files do not)."""
+        first = next(iter(self.columns.values()), {})
+        return all(c in first for c in SIGMA_COLUMNS)
+
+    def sigma(self, joint: str) -> Optional[np.ndarray]:
+        """The joint's standard deviation along x, y, z, (F, 3) metres (nan where
+        not known); None when the file has no uncertainty columns."""
+        if not self.has_sigma():
+            return None
+        return np.column_stack([self.columns[joint][c] for c in SIGMA_COLUMNS])
+
+    def sigma_px(self, joint: str) -> Optional[np.ndarray]:
+        """The joint's image standard deviation, (F,) pixels, along the longer
+        axis of its 1-sigma ellipse (nan where not known); None without the column."""
+        return self.columns[joint].get(SIGMA_PX_COLUMN)
 
 
 def per_key_rows(table: Table) -> Tuple[np.ndarray, Dict[str, np.ndarray]]:
@@ -250,6 +274,14 @@ def read_joints(path: str) -> JointTrack:
     table = read_csv(path, JOINTS)
     if len(table) == 0:
         raise CsvError(f"{path}: no rows after the header")
+    for column in SIGMA_COLUMNS + (SIGMA_PX_COLUMN,):
+        values = table.numeric.get(column)
+        negative = [] if values is None else np.flatnonzero(np.nan_to_num(values, nan=0.0) < 0)
+        if len(negative):
+            i = int(negative[0])
+            raise CsvError(f"{path}: frame {int(table.frames[i])}: joint '{table.keys[i]}': "
+                           f"column '{column}': {table.numeric[column][i]:g} is negative "
+                           f"(a standard deviation)")
     frames, rows = per_key_rows(table)
     xyz = np.column_stack([table.numeric[c] for c in ("x", "y", "z")])
     extra = [c for c in table.header[len(JOINTS.columns):]]

@@ -222,7 +222,8 @@ def timing_summary(data: plot.TrackData) -> Timing:
 
 def frame_counts(data: plot.TrackData) -> str:
     statuses = list(data.stats["status"])
-    parts = [f"{statuses.count(s)} {s}" for s in csv_files.STATUSES]
+    parts = [f"{statuses.count(s)} {s}" for s in csv_files.STATUSES
+             if s in ("ok", "lost", "skipped") or statuses.count(s)]
     return f"{len(statuses)} frames in stats.csv: " + ", ".join(parts)
 
 

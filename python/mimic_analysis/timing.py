@@ -22,7 +22,7 @@ STEPS = ("ms", "ms_pyramid", "ms_visibility", "ms_solve")
 
 def run_medians(path):
     table = csv_files.read_stats(path)
-    tracked = np.array([s == "ok" or s == "lost" for s in table["status"]]) & (table.frames > 0)
+    tracked = np.array([s != "skipped" for s in table["status"]]) & (table.frames > 0)
     if not tracked.any():
         raise csv_files.CsvError(f"{path}: no tracked frames")
     medians = {step: float(np.median(table[step][tracked])) for step in STEPS}

@@ -95,12 +95,38 @@ int RunTrackCommand(int argc, char** argv, const CameraHooks& given_hooks) {
           ->check(commands::NumberIn(0, 3600, /*min_open=*/true));
   app.add_flag("--list-cameras", list_cameras,
                "list the V4L2 cameras with their formats, sizes and rates");
-  app.add_option("--levels", t.pyramid_levels,
-                 "image pyramid levels (default 2; 1 = no coarse-to-fine)")
-      ->type_name("N")
-      ->check(commands::IntegerIn(1, 6));
+  CLI::Option* levels =
+      app.add_option("--levels", t.pyramid_levels,
+                     "image pyramid levels for small motion (default 2; 1 = no coarse-to-fine)")
+          ->type_name("N")
+          ->check(commands::IntegerIn(1, 6));
+  CLI::Option* max_levels =
+      app.add_option("--max-levels", t.max_pyramid_levels,
+                     "image pyramid levels at most, for large predicted motion and retries "
+                     "(default 4, at least --levels)")
+          ->type_name("N")
+          ->check(commands::IntegerIn(1, 6));
+  app.add_option("--level-basin", t.level_basin_px,
+                 "predicted motion that --levels bridges, pixels; one level more per doubling "
+                 "(default 16)")
+      ->type_name("PX")
+      ->check(commands::NumberIn(0, 1e6, /*min_open=*/true));
+  app.add_option("--retry-residual", t.retry_residual_rms,
+                 "retry a link's estimate from other starts above this RMS frame difference, "
+                 "grey levels (default 15)")
+      ->type_name("R")
+      ->check(commands::NumberIn(0, 1e6, /*min_open=*/true));
   app.add_flag("--no-prediction", no_prediction,
                "start every frame from the last pose instead of predicting motion");
+  bool no_illumination = false;
+  app.add_flag("--no-illumination", no_illumination,
+               "assume constant brightness (the seed's likelihood) instead of estimating each "
+               "link's gain and bias");
+  app.add_option("--huber", t.estimator.huber_threshold,
+                 "robust loss: Huber's beyond this many sigmas (default 0 = off, the Gaussian "
+                 "likelihood)")
+      ->type_name("K")
+      ->check(commands::NumberIn(0, 1e6));
   app.add_option("--smoothing", t.smoothing_sigma,
                  "Gaussian blur of every frame before comparing, pixels (default 0.7; 0 = off)")
       ->type_name("S")
@@ -138,6 +164,11 @@ int RunTrackCommand(int argc, char** argv, const CameraHooks& given_hooks) {
   if (!line.Parse(argc, argv, &exit_code)) return exit_code;
   if (list_cameras) return ListCamerasCommand(hooks);
   t.predict_motion = !no_prediction;
+  t.estimator.estimate_illumination = !no_illumination;
+  // --levels 5 alone asks for at least 5: the deepest follows.
+  if (levels->count() && !max_levels->count()) {
+    t.max_pyramid_levels = std::max(t.max_pyramid_levels, t.pyramid_levels);
+  }
   if (o.source.empty()) return line.UsageError("no SOURCE given");
   if (o.output.empty()) return line.UsageError("no output folder given (-o DIR)");
   if (!size.empty()) commands::ParseFrameSize(size, 16, 16384, &o.width, &o.height);

@@ -10,6 +10,7 @@
 #include <sstream>
 
 #include "core/text_format.h"
+#include "mimic/core/check.h"
 #include "mimic/core/error.h"
 #include "mimic/csv_columns.h"
 
@@ -23,6 +24,16 @@ const char* const kStatsHeader = CsvColumns("stats.csv");
 static_assert(CsvColumns("joints.csv") && CsvColumns("motion.csv") && CsvColumns("poses.csv") &&
                   CsvColumns("stats.csv") && CsvColumns("robot_joints.csv"),
               "data/csv_columns.txt lacks a file the tracker writes");
+
+const std::string& GroundTruthJointsHeader() {
+  static const std::string header = [] {
+    const std::string all = std::string(kJointsHeader) + ",";
+    const size_t v = all.find(",u,v,");
+    MIMIC_CHECK(v != std::string::npos);
+    return all.substr(0, v + 4);
+  }();
+  return header;
+}
 
 namespace {
 
@@ -41,21 +52,33 @@ std::string CsvField(std::string text) {
   return text;
 }
 
+// frame,joint,x,y,z,u,v without the line's end.
+void WriteJointFields(std::ostream& out, int frame, const std::string& joint,
+                      const Eigen::Vector3d& position_in_cam, const Eigen::Vector2d& pixel) {
+  const Eigen::Vector3d& p = position_in_cam;
+  out << frame << ',' << joint << ',' << FormatCsvNumber(p.x()) << ',' << FormatCsvNumber(p.y())
+      << ',' << FormatCsvNumber(p.z()) << ',' << FormatCsvNumber(pixel.x()) << ','
+      << FormatCsvNumber(pixel.y());
+}
+
 }  // namespace
 
 void WriteJointRow(std::ostream& out, int frame, const std::string& joint,
                    const Eigen::Vector3d& position_in_cam, const Eigen::Vector2d& pixel) {
-  const Eigen::Vector3d& p = position_in_cam;
-  out << frame << ',' << joint << ',' << FormatCsvNumber(p.x()) << ',' << FormatCsvNumber(p.y())
-      << ',' << FormatCsvNumber(p.z()) << ',' << FormatCsvNumber(pixel.x()) << ','
-      << FormatCsvNumber(pixel.y()) << '\n';
+  WriteJointFields(out, frame, joint, position_in_cam, pixel);
+  out << '\n';
 }
 
 void WriteJointRows(std::ostream& out, int frame, const std::vector<JointPosition>& joints,
-                    const Camera& camera) {
-  for (const JointPosition& j : joints) {
-    const Eigen::Vector3d& p = j.position_in_cam;
-    WriteJointRow(out, frame, j.name, p, p.z() > 0 ? camera.Project(p) : Eigen::Vector2d(NAN, NAN));
+                    const std::vector<JointUncertainty>& uncertainty, const Camera& camera) {
+  MIMIC_CHECK(uncertainty.empty() || uncertainty.size() == joints.size());
+  for (size_t i = 0; i < joints.size(); ++i) {
+    const Eigen::Vector3d& p = joints[i].position_in_cam;
+    WriteJointFields(out, frame, joints[i].name, p,
+                     p.z() > 0 ? camera.Project(p) : Eigen::Vector2d(NAN, NAN));
+    const JointUncertainty u = uncertainty.empty() ? JointUncertainty{} : uncertainty[i];
+    out << ',' << FormatCsvNumber(u.sigma.x()) << ',' << FormatCsvNumber(u.sigma.y()) << ','
+        << FormatCsvNumber(u.sigma.z()) << ',' << FormatCsvNumber(u.sigma_px) << '\n';
   }
 }
 
@@ -94,7 +117,7 @@ TrackWriter::TrackWriter(const std::string& dir, const Model& model, const Camer
 
 void TrackWriter::Write(const FrameEstimate& e) {
   const int k = e.frame;
-  WriteJointRows(joints_, k, e.joints, camera_);
+  WriteJointRows(joints_, k, e.joints, e.joint_uncertainty, camera_);
   WriteMotionRows(motion_, k, model_, e.motion);
   WritePoseRows(poses_, k, model_, e.pose);
   char timing[160];

@@ -579,7 +579,8 @@ GenerationReport GenerateSequence(const Scenario& scenario, const std::string& o
     const std::string poses_path = (temp / "ground_truth" / "poses.csv").string();
     const std::string motion_path = (temp / "ground_truth" / "motion.csv").string();
     std::ofstream joints(joints_path), poses(poses_path), motion(motion_path);
-    WriteCsvHeader(joints, CsvColumns("joints.csv"), joints_path);
+    // The columns it knows: no uncertainty columns (the tracker's).
+    WriteCsvHeader(joints, GroundTruthJointsHeader().c_str(), joints_path);
     WriteCsvHeader(poses, CsvColumns("poses.csv"), poses_path);
     WriteCsvHeader(motion, CsvColumns("motion.csv"), motion_path);
 

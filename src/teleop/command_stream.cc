@@ -418,7 +418,7 @@ RobotCommand CommandSender::Send(uint64_t sequence, double capture_time, const s
   command.status = status;
 
   std::string why;
-  if (status != "ok") {
+  if (status != "ok" && status != "recovered") {  // TrackStatusIsGood's
     why = "status " + status;
   } else {
     for (const auto& [name, angle] : posture) {

@@ -21,7 +21,7 @@ Teleoperator::Teleoperator(const Robot& robot, const RobotArm& arm, const Model&
 }
 
 const Posture& Teleoperator::Update(const FrameEstimate& estimate) {
-  if (estimate.status != TrackStatus::kOk) return posture_;  // hold
+  if (!TrackStatusIsGood(estimate.status)) return posture_;  // hold
   const Eigen::Vector3d& s = estimate.joints[shoulder_].position_in_cam;
   const Eigen::Vector3d& e = estimate.joints[elbow_].position_in_cam;
   const Eigen::Vector3d& w = estimate.joints[wrist_].position_in_cam;

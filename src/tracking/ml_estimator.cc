@@ -3,8 +3,10 @@
 #include <ceres/ceres.h>
 #include <ceres/jet.h>
 
+#include <algorithm>
 #include <cmath>
 #include <memory>
+#include <vector>
 
 #include "core/text_format.h"
 #include "mimic/core/check.h"
@@ -16,6 +18,8 @@ namespace {
 // Pixels this close to the border are not compared: bicubic interpolation
 // there would read clamped values.
 constexpr double kBorder = 2.0;
+// An Illumination's gain stays within [kMinGain, 1 / kMinGain].
+constexpr double kMinGain = 0.5;
 
 // Right Jacobian of SO(3): R(w + d) ~= R(w) Exp(Jr(w) d).
 Eigen::Matrix3d RightJacobian(const Eigen::Vector3d& w) {
@@ -47,7 +51,7 @@ class LinkCostFunction : public ceres::CostFunction {
   LinkCostFunction(const ImagePyramid& frame, int level,
                    const std::vector<PointObservation>& points,
                    const std::vector<double>& inverse_sigma, const Eigen::Vector3d& center,
-                   bool with_translation)
+                   bool with_translation, bool with_illumination)
       : grid_(frame.image(level).ptr<float>(), 0, frame.image(level).rows, 0,
               frame.image(level).cols),
         image_(grid_),
@@ -56,21 +60,28 @@ class LinkCostFunction : public ceres::CostFunction {
         points_(points),
         inverse_sigma_(inverse_sigma),
         center_(center),
-        with_translation_(with_translation) {
+        with_translation_(with_translation),
+        illumination_block_(with_illumination ? (with_translation ? 2 : 1) : -1) {
     set_num_residuals(static_cast<int>(points.size()));
     mutable_parameter_block_sizes()->push_back(3);
     if (with_translation) mutable_parameter_block_sizes()->push_back(3);
+    if (with_illumination) mutable_parameter_block_sizes()->push_back(2);
   }
 
+  // Parameter blocks: rotation, then translation (a root), then (gain, bias).
   bool Evaluate(double const* const* parameters, double* residuals,
                 double** jacobians) const override {
     const Eigen::Map<const Eigen::Vector3d> w(parameters[0]);
     const Eigen::Vector3d t =
         with_translation_ ? Eigen::Vector3d(Eigen::Map<const Eigen::Vector3d>(parameters[1]))
                           : Eigen::Vector3d::Zero();
+    const int ib = illumination_block_;
+    const double gain = ib >= 0 ? parameters[ib][0] : 1.0;
+    const double bias = ib >= 0 ? parameters[ib][1] : 0.0;
     const Eigen::Matrix3d rotation = RotationFromVector(Eigen::Vector3d(w));
     const bool want_w = jacobians && jacobians[0];
     const bool want_t = jacobians && with_translation_ && jacobians[1];
+    double* want_i = jacobians && ib >= 0 ? jacobians[ib] : nullptr;
     const Eigen::Matrix3d right_jacobian =
         want_w ? RightJacobian(Eigen::Vector3d(w)) : Eigen::Matrix3d::Identity();
     for (size_t i = 0; i < points_.size(); ++i) {
@@ -81,13 +92,21 @@ class LinkCostFunction : public ceres::CostFunction {
       Eigen::Matrix<double, 2, 3> d_pixel;
       Eigen::RowVector3d d_point = Eigen::RowVector3d::Zero();
       residuals[i] = 0;
+      double d_gain = 0, d_bias = 0;
       if (ProjectWithJacobian(camera_, moved, &pixel, &d_pixel) &&
           camera_.Contains(pixel, -kBorder)) {
         double value, d_row, d_col;
         image_.Evaluate(pixel.y(), pixel.x(), &value, &d_row, &d_col);
         const double weight = inverse_sigma_[i];
-        residuals[i] = (value - points_[i].source->intensity[level_]) * weight;
+        const double reference = points_[i].source->intensity[level_];
+        residuals[i] = (value - gain * reference - bias) * weight;
         d_point = weight * Eigen::RowVector2d(d_col, d_row) * d_pixel;
+        d_gain = -reference * weight;
+        d_bias = -weight;
+      }
+      if (want_i) {
+        want_i[2 * i] = d_gain;
+        want_i[2 * i + 1] = d_bias;
       }
       // d(R(w) x)/dw = -R(w) [x]x Jr(w);  d P'/dt = I.
       if (want_w) {
@@ -108,6 +127,7 @@ class LinkCostFunction : public ceres::CostFunction {
   const std::vector<double>& inverse_sigma_;
   Eigen::Vector3d center_;
   bool with_translation_;
+  int illumination_block_;  // index of (gain, bias) in the parameters; -1: not estimated
 };
 
 // 1 / sigma_i for every point at one level, at the current estimate.
@@ -150,14 +170,19 @@ SolverTermination FromCeres(ceres::TerminationType type) {
 
 // Returns the iterations Ceres took; *termination says how it ended.
 int Solve(ceres::CostFunction* cost, double huber, LinkMotion* motion, bool with_translation,
-          int max_iterations, SolverTermination* termination) {
+          double* illumination, int max_iterations, SolverTermination* termination) {
   ceres::Problem::Options problem_options;
   ceres::Problem problem(problem_options);
   ceres::LossFunction* loss = huber > 0 ? new ceres::HuberLoss(huber) : nullptr;
-  if (with_translation) {
-    problem.AddResidualBlock(cost, loss, motion->rotation.data(), motion->translation.data());
-  } else {
-    problem.AddResidualBlock(cost, loss, motion->rotation.data());
+  std::vector<double*> blocks = {motion->rotation.data()};
+  if (with_translation) blocks.push_back(motion->translation.data());
+  if (illumination) blocks.push_back(illumination);
+  problem.AddResidualBlock(cost, loss, blocks);
+  if (illumination) {
+    // A gain near zero would fit any uniform patch (a model flung far away
+    // projects into one): brightness may change, not vanish.
+    problem.SetParameterLowerBound(illumination, 0, kMinGain);
+    problem.SetParameterUpperBound(illumination, 0, 1 / kMinGain);
   }
   ceres::Solver::Options options;
   options.linear_solver_type = ceres::DENSE_QR;
@@ -244,8 +269,11 @@ LinkMotion MotionBetween(const Rigid3d& before, const Rigid3d& after) {
 EstimateSummary EstimateLinkMotion(const ImagePyramid& frame,
                                    const std::vector<PointObservation>& points,
                                    const Eigen::Vector3d& center, bool estimate_translation,
-                                   const EstimatorOptions& options, LinkMotion* motion) {
+                                   const EstimatorOptions& options, LinkMotion* motion, int levels,
+                                   Illumination* illumination) {
   MIMIC_CHECK(motion != nullptr);
+  MIMIC_CHECK(levels >= 0);
+  if (levels == 0 || levels > frame.levels()) levels = frame.levels();
   EstimateSummary summary;
   summary.points_given = static_cast<int>(points.size());
   if (points.size() < (estimate_translation ? 6u : 3u)) {
@@ -253,49 +281,71 @@ EstimateSummary EstimateLinkMotion(const ImagePyramid& frame,
     return summary;
   }
   for (const PointObservation& p : points) {
-    if (!p.source || p.source->intensity.size() < size_t(frame.levels()) ||
-        p.source->gradient.size() < size_t(frame.levels())) {
+    if (!p.source || p.source->intensity.size() < size_t(levels) ||
+        p.source->gradient.size() < size_t(levels)) {
       summary.message = "observation points have fewer pyramid levels than the frame";
       return summary;
     }
   }
   if (!estimate_translation) motion->translation.setZero();
+  // (gain, bias), solved for in place when estimated.
+  const bool with_illumination = illumination && options.estimate_illumination;
+  double photometric[2] = {1, 0};
+  if (with_illumination) {
+    photometric[0] = std::clamp(illumination->gain, kMinGain, 1 / kMinGain);
+    photometric[1] = illumination->bias;
+  }
 
   // Coarse to fine: each level starts where the coarser one ended.
-  for (int level = frame.levels() - 1; level >= 0; --level) {
+  for (int level = levels - 1; level >= 0; --level) {
     const int solves = level == 0 ? 1 + options.reweightings : 1;
     for (int s = 0; s < solves; ++s) {
       const LinkMotion before = *motion;
       const std::vector<double> inverse_sigma =
           InverseSigmas(frame, level, points, center, *motion, options.error_model);
-      auto* cost =
-          new LinkCostFunction(frame, level, points, inverse_sigma, center, estimate_translation);
+      auto* cost = new LinkCostFunction(frame, level, points, inverse_sigma, center,
+                                        estimate_translation, with_illumination);
       summary.iterations += Solve(cost, options.huber_threshold, motion, estimate_translation,
-                                  options.max_iterations, &summary.termination);
+                                  with_illumination ? photometric : nullptr, options.max_iterations,
+                                  &summary.termination);
       const double change = std::max((motion->rotation - before.rotation).norm(),
                                      (motion->translation - before.translation).norm());
       if (s > 0 && change < options.update_tolerance) break;
     }
   }
-  if (!motion->rotation.allFinite() || !motion->translation.allFinite()) {
+  if (!motion->rotation.allFinite() || !motion->translation.allFinite() ||
+      !std::isfinite(photometric[0]) || !std::isfinite(photometric[1])) {
     summary.message = "the estimate is not finite";
     return summary;
   }
+  if (with_illumination) *illumination = {photometric[0], photometric[1]};
 
   // Residual and covariance at the solution, full resolution.
   const std::vector<double> inverse_sigma =
       InverseSigmas(frame, 0, points, center, *motion, options.error_model);
-  LinkCostFunction cost(frame, 0, points, inverse_sigma, center, estimate_translation);
+  LinkCostFunction cost(frame, 0, points, inverse_sigma, center, estimate_translation,
+                        with_illumination);
   const int n = static_cast<int>(points.size());
-  const int k = estimate_translation ? 6 : 3;
+  const int k = estimate_translation ? 6 : 3;       // motion parameters
+  const int all = k + (with_illumination ? 2 : 0);  // ... and (gain, bias)
   std::vector<double> residuals(n);
   Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor> jw(n, 3), jt(n, 3);
-  double* jacobians[2] = {jw.data(), jt.data()};
-  const double* parameters[2] = {motion->rotation.data(), motion->translation.data()};
-  cost.Evaluate(parameters, residuals.data(), jacobians);
-  Eigen::MatrixXd j(n, k);
+  Eigen::Matrix<double, Eigen::Dynamic, 2, Eigen::RowMajor> ji(n, 2);
+  std::vector<double*> jacobians = {jw.data()};
+  std::vector<const double*> parameters = {motion->rotation.data()};
+  if (estimate_translation) {
+    jacobians.push_back(jt.data());
+    parameters.push_back(motion->translation.data());
+  }
+  if (with_illumination) {
+    jacobians.push_back(ji.data());
+    parameters.push_back(photometric);
+  }
+  cost.Evaluate(parameters.data(), residuals.data(), jacobians.data());
+  Eigen::MatrixXd j(n, all);
   j.leftCols(3) = jw;
-  if (estimate_translation) j.rightCols(3) = jt;
+  if (estimate_translation) j.middleCols(3, 3) = jt;
+  if (with_illumination) j.rightCols(2) = ji;
   double sum2 = 0;
   int used = 0;
   for (int i = 0; i < n; ++i) {
@@ -311,10 +361,11 @@ EstimateSummary EstimateLinkMotion(const ImagePyramid& frame,
   summary.residual_rms = used > 0 ? std::sqrt(sum2 / used) : 0;
   const Eigen::MatrixXd information = j.transpose() * j;
   Eigen::LDLT<Eigen::MatrixXd> ldlt(information);
-  if (used >= k && ldlt.info() == Eigen::Success && ldlt.isPositive()) {
-    summary.covariance.topLeftCorner(k, k) = ldlt.solve(Eigen::MatrixXd::Identity(k, k));
+  if (used >= all && ldlt.info() == Eigen::Success && ldlt.isPositive()) {
+    summary.covariance.topLeftCorner(k, k) =
+        ldlt.solve(Eigen::MatrixXd::Identity(all, all)).topLeftCorner(k, k);
   }
-  summary.usable = used >= (estimate_translation ? 6 : 3) && summary.covariance.allFinite();
+  summary.usable = used >= all && summary.covariance.allFinite();
   if (!summary.usable) summary.message = "too few observation points inside the image";
   return summary;
 }

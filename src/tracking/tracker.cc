@@ -10,21 +10,26 @@
 namespace mimic {
 namespace {
 
-// The 3x6 Jacobian of a point's position with respect to a link's
-// (rotation, translation) about `center`, at zero motion.
-Eigen::Matrix<double, 3, 6> PointJacobian(const Eigen::Vector3d& point,
-                                          const Eigen::Vector3d& center) {
-  Eigen::Matrix<double, 3, 6> j;
-  j.leftCols(3) = -Hat(Eigen::Vector3d(point - center));
-  j.rightCols(3) = Eigen::Matrix3d::Identity();
-  return j;
-}
-
 // Why the tracker cannot compare this frame at all; "" when it can.
 std::string WrongFrame(const cv::Mat& grey, const Camera& camera) {
   if (grey.cols == camera.width && grey.rows == camera.height && grey.type() == CV_8UC1) return "";
   return "frame is " + std::to_string(grey.cols) + "x" + std::to_string(grey.rows) +
          ", the camera " + std::to_string(camera.width) + "x" + std::to_string(camera.height);
+}
+
+// Ceres iterations per level for each start a failed estimate is retried from.
+constexpr int kSearchIterations = 8;
+
+bool SameRigid(const Rigid3d& x, const Rigid3d& y) {
+  return (x.rotation - y.rotation).cwiseAbs().maxCoeff() < 1e-12 &&
+         (x.translation - y.translation).cwiseAbs().maxCoeff() < 1e-12;
+}
+
+bool SamePose(const ModelPose& a, const ModelPose& b) {
+  for (size_t l = 0; l < a.cam_from_link.size(); ++l) {
+    if (!SameRigid(a.cam_from_link[l], b.cam_from_link[l])) return false;
+  }
+  return true;
 }
 
 }  // namespace
@@ -37,6 +42,15 @@ bool TrackerOptions::IsValid(std::string* why) const {
     problem = "estimator." + problem;
   } else if (pyramid_levels < 1 || pyramid_levels > 6) {
     problem = "pyramid_levels must be in [1, 6], got " + std::to_string(pyramid_levels);
+  } else if (max_pyramid_levels < pyramid_levels || max_pyramid_levels > 6) {
+    problem = "max_pyramid_levels must be in [pyramid_levels, 6] = [" +
+              std::to_string(pyramid_levels) + ", 6], got " + std::to_string(max_pyramid_levels);
+  } else if (!(level_basin_px > 0)) {
+    problem =
+        "level_basin_px must be a positive number of pixels, got " + FormatNumber(level_basin_px);
+  } else if (!(retry_residual_rms > 0)) {
+    problem = "retry_residual_rms must be a positive number of grey levels, got " +
+              FormatNumber(retry_residual_rms);
   } else if (!(smoothing_sigma >= 0 && smoothing_sigma <= 10)) {
     problem = "smoothing_sigma must be in [0, 10] px, got " + FormatNumber(smoothing_sigma);
   } else if (min_points < 3) {
@@ -44,6 +58,10 @@ bool TrackerOptions::IsValid(std::string* why) const {
   } else if (!(lost_residual_rms > 0)) {
     problem = "lost_residual_rms must be a positive number of grey levels, got " +
               FormatNumber(lost_residual_rms);
+  } else if (!(lost_residual_ratio >= 1)) {
+    problem = "lost_residual_ratio must be at least 1, got " + FormatNumber(lost_residual_ratio);
+  } else if (!(recover_ratio >= 1)) {
+    problem = "recover_ratio must be at least 1, got " + FormatNumber(recover_ratio);
   } else if (!(refresh_fraction >= 0 && refresh_fraction <= 1)) {
     problem = "refresh_fraction must be in [0, 1], got " + FormatNumber(refresh_fraction);
   } else if (!(refresh_max_residual > 0)) {
@@ -62,6 +80,8 @@ const char* TrackStatusName(TrackStatus status) {
     case TrackStatus::kOk: return "ok";
     case TrackStatus::kLost: return "lost";
     case TrackStatus::kSkipped: return "skipped";
+    case TrackStatus::kRecovered: return "recovered";
+    case TrackStatus::kPartial: return "partial";
   }
   return "?";
 }
@@ -92,7 +112,7 @@ std::vector<PointObservation> VisibleObservations(const std::vector<ObservationP
     o.normal = start.rotation * op.normal_in_link;
     o.source = &op;
     if (covariance) {
-      const Eigen::Matrix<double, 3, 6> j = PointJacobian(o.point, start.translation);
+      const Eigen::Matrix<double, 3, 6> j = PointMotionJacobian(o.point, start.translation);
       o.position_covariance = j * *covariance * j.transpose();
     }
     observations.push_back(o);
@@ -112,7 +132,7 @@ FrameEstimate Tracker::Initialise(const cv::Mat& grey, const InitData& init, dou
                                   int frame) {
   const Stopwatch total;
   pose_ = ForwardKinematics(model_, InitialArticulation(model_, camera_, init));
-  const ImagePyramid pyramid(grey, camera_, options_.pyramid_levels, /*with_gradients=*/true,
+  const ImagePyramid pyramid(grey, camera_, options_.max_pyramid_levels, /*with_gradients=*/true,
                              options_.smoothing_sigma);
   points_ = SelectObservationPoints(model_, pose_, pyramid, options_.points);
   std::vector<int> count(model_.links.size(), 0);
@@ -129,8 +149,14 @@ FrameEstimate Tracker::Initialise(const cv::Mat& grey, const InitData& init, dou
   texture_ = ProjectTexture(model_, camera_, pose_, grey);
   last_motion_.assign(model_.links.size(), LinkMotion{});
   covariance_.assign(model_.links.size(), Eigen::Matrix<double, 6, 6>::Zero());
+  illumination_.assign(model_.links.size(), Illumination{});
+  typical_residual_.assign(model_.links.size(), NAN);
+  lost_frames_ = 0;
   last_frame_ = frame;
   last_step_ = 1;
+  last_good_motion_ = last_motion_;
+  last_good_frame_ = frame;
+  last_good_step_ = 1;
   FrameEstimate e;
   Record(frame, timestamp, pose_, {}, &e);
   e.motion.assign(model_.links.size(), LinkMotion{});  // exactly zero, as the contract says
@@ -162,26 +188,78 @@ FrameEstimate Tracker::Track(const cv::Mat& grey, int frame, double timestamp) {
   const ImagePyramid pyramid = BuildPyramid(grey, &e.ms_pyramid);
   const ModelPose previous = pose_;
   const ModelPose predicted = Predict(frame);
-  RenderVisibility(predicted, &e.ms_visibility);
-  std::vector<EstimateSummary> summaries(model_.links.size());
-  std::vector<int> visible(model_.links.size());
-  for (int l = 0; l < static_cast<int>(model_.links.size()); ++l) {  // parents before children
-    const Rigid3d start = StartOnParent(l, predicted);
-    const std::vector<PointObservation> seen = GatherVisible(l, predicted, start, &e.ms_visibility);
-    visible[l] = static_cast<int>(seen.size());
-    LinkMotion motion;
-    summaries[l] = Estimate(l, pyramid, seen, start, &motion, &e.ms_solve);
-    pose_.cam_from_link[l] = Apply(l, motion, summaries[l], start);
+  Chain chain = EstimateChain(pyramid, previous, predicted, &e);
+  // The prediction can lead astray (a sudden stop, a turn): then the whole
+  // chain again from where the arm was.
+  if (chain.status == TrackStatus::kLost && !SamePose(predicted, previous)) {
+    Chain still = EstimateChain(pyramid, previous, previous, &e);
+    if (still.status != TrackStatus::kLost) chain = std::move(still);
   }
-  Check(summaries, &e);
-  // A lost estimate is not trusted: the next frame starts from the last good
-  // pose, and the record reports that pose, never garbage.
-  if (e.status == TrackStatus::kLost) pose_ = previous;
-  if (e.status == TrackStatus::kOk) RefreshPoints(grey, visible, summaries, &e);
+  e.status = chain.status;
+  e.lost_reason = chain.lost_reason;
+  e.message = chain.message;
+  const std::vector<EstimateSummary>& summaries = chain.summaries;
+  if (e.status == TrackStatus::kLost) {
+    // A lost estimate is not trusted: the next frame starts from the last
+    // good pose, and the record reports that pose, never garbage.
+    ++lost_frames_;
+  } else {
+    lost_frames_ = 0;
+    pose_ = chain.pose;
+    covariance_ = chain.covariance;
+    illumination_ = chain.illumination;
+    KeepTypicalResidual(summaries, chain.carried);
+    std::vector<int> refreshable = chain.visible;  // a carried link's pose is a guess
+    for (size_t l = 0; l < chain.carried.size(); ++l) {
+      if (chain.carried[l]) refreshable[l] = given_points_[l];
+    }
+    RefreshPoints(grey, refreshable, summaries, &e);
+  }
   Record(frame, timestamp, previous, summaries, &e);
   KeepForPrediction(e);
   e.ms_total = total.ElapsedMs();
   return e;
+}
+
+// Steps 4-6 for every link from one predicted pose, parents before
+// children, and the check of the result. The tracker's state is as it was
+// on return: the chain holds what would become of it.
+Tracker::Chain Tracker::EstimateChain(const ImagePyramid& pyramid, const ModelPose& previous,
+                                      const ModelPose& predicted, FrameEstimate* e) {
+  const std::vector<Eigen::Matrix<double, 6, 6>> covariance = covariance_;
+  const std::vector<Illumination> illumination = illumination_;
+  const int levels = LevelsFor(previous, predicted);
+  RenderVisibility(predicted, &e->ms_visibility);
+  Chain chain;
+  const size_t links = model_.links.size();
+  chain.summaries.resize(links);
+  chain.visible.resize(links);
+  chain.carried.assign(links, false);
+  for (int l = 0; l < static_cast<int>(links); ++l) {
+    Attempt a = EstimateWithRetries(l, pyramid, previous, predicted, levels, e);
+    const int parent = model_.links[l].parent;
+    if (parent >= 0 && TooFewPoints(a.summary) && !chain.carried[parent]) {
+      // Nothing to see it by: it keeps its angle to its parent.
+      chain.carried[l] = true;
+      a.start = WithParentMotion(l, previous);
+      a.summary.usable = false;
+    }
+    chain.visible[l] = a.visible;
+    chain.summaries[l] = a.summary;
+    pose_.cam_from_link[l] = Apply(l, a);
+  }
+  FrameEstimate check;
+  Check(chain.summaries, chain.carried, &check);
+  chain.status = check.status;
+  chain.lost_reason = check.lost_reason;
+  chain.message = check.message;
+  chain.pose = pose_;
+  chain.covariance = covariance_;
+  chain.illumination = illumination_;
+  pose_ = previous;
+  covariance_ = covariance;
+  illumination_ = illumination;
+  return chain;
 }
 
 // New observation points for the links that turned away from the camera:
@@ -198,7 +276,7 @@ void Tracker::RefreshPoints(const cv::Mat& grey, const std::vector<int>& visible
   }
   if (!any) return;
   const ScopedTimer timer(&e->ms_visibility);
-  const ImagePyramid pyramid(grey, camera_, options_.pyramid_levels, /*with_gradients=*/true,
+  const ImagePyramid pyramid(grey, camera_, options_.max_pyramid_levels, /*with_gradients=*/true,
                              options_.smoothing_sigma);
   std::vector<ObservationPoint> fresh =
       SelectObservationPoints(model_, pose_, pyramid, options_.points);
@@ -214,7 +292,9 @@ void Tracker::RefreshPoints(const cv::Mat& grey, const std::vector<int>& visible
     }
   }
   for (size_t l = 0; l < model_.links.size(); ++l) {
-    if (refresh[l]) given_points_[l] = count[l];
+    if (!refresh[l]) continue;
+    given_points_[l] = count[l];
+    illumination_[l] = Illumination{};  // the new points' reference is this frame
   }
   points_ = std::move(kept);
 }
@@ -223,18 +303,27 @@ void Tracker::RefreshPoints(const cv::Mat& grey, const std::vector<int>& visible
 // gradients (only the first frame's are used).
 ImagePyramid Tracker::BuildPyramid(const cv::Mat& grey, double* timer_ms) const {
   const ScopedTimer timer(timer_ms);
-  return ImagePyramid(grey, camera_, options_.pyramid_levels, /*with_gradients=*/false,
+  return ImagePyramid(grey, camera_, options_.max_pyramid_levels, /*with_gradients=*/false,
                       options_.smoothing_sigma);
 }
 
 // Step 4, prediction: every link repeats its last motion, at the same speed
 // over however many frames have passed; children stay on their parent's joint.
+// While lost, the pose is the last good one and the motion its motion, for
+// at most kMaxExtrapolation frames: a person goes on moving while the
+// tracker cannot see them.
 ModelPose Tracker::Predict(int frame) const {
+  constexpr int kMaxExtrapolation = 10;
   ModelPose predicted = pose_;
-  const double speed_up = frame > last_frame_ ? double(frame - last_frame_) / last_step_ : 1.0;
+  const bool lost = lost_frames_ > 0;
+  const int since =
+      lost ? std::min(frame - last_good_frame_, kMaxExtrapolation) : frame - last_frame_;
+  const double speed_up =
+      frame > last_frame_ ? double(since) / (lost ? last_good_step_ : last_step_) : 1.0;
+  const std::vector<LinkMotion>& motion = lost ? last_good_motion_ : last_motion_;
   for (size_t l = 0; l < model_.links.size(); ++l) {
     Rigid3d& p = predicted.cam_from_link[l];
-    LinkMotion m = options_.predict_motion ? last_motion_[l] : LinkMotion{};
+    LinkMotion m = options_.predict_motion ? motion[l] : LinkMotion{};
     m.rotation *= speed_up;
     m.translation *= speed_up;
     p.rotation = RotationFromVector(m.rotation) * p.rotation;
@@ -245,6 +334,27 @@ ModelPose Tracker::Predict(int frame) const {
             : Eigen::Vector3d(predicted.cam_from_link[parent] * model_.links[l].joint_in_parent);
   }
   return predicted;
+}
+
+// Coarse-to-fine depth for this frame: the predicted image motion of the
+// joints, halved at every coarser level, should be within level_basin_px at
+// the coarsest.
+int Tracker::LevelsFor(const ModelPose& previous, const ModelPose& predicted) const {
+  const std::vector<JointPosition> before = JointPositions(model_, previous);
+  const std::vector<JointPosition> after = JointPositions(model_, predicted);
+  double pixels = 0;
+  for (size_t j = 0; j < before.size(); ++j) {
+    const Eigen::Vector3d& a = before[j].position_in_cam;
+    const Eigen::Vector3d& b = after[j].position_in_cam;
+    if (a.z() <= 0 || b.z() <= 0) continue;
+    pixels = std::max(pixels, (camera_.Project(b) - camera_.Project(a)).norm());
+  }
+  int levels = options_.pyramid_levels;
+  while (levels < options_.max_pyramid_levels &&
+         pixels > options_.level_basin_px * double(1 << (levels - options_.pyramid_levels))) {
+    ++levels;
+  }
+  return levels;
 }
 
 // Step 4, visibility: the model's depth and links at the prediction.
@@ -275,32 +385,147 @@ std::vector<PointObservation> Tracker::GatherVisible(int link, const ModelPose& 
 }
 
 // Step 5: the root's six motion parameters about its joint, a child's three
-// rotation angles about its joint.
-EstimateSummary Tracker::Estimate(int link, const ImagePyramid& pyramid,
-                                  const std::vector<PointObservation>& observations,
-                                  const Rigid3d& start, LinkMotion* motion,
-                                  double* timer_ms) const {
-  const ScopedTimer timer(timer_ms);
+// rotation angles about its joint, from START over LEVELS pyramid levels.
+// The points are those visible at the prediction, seen from START.
+Tracker::Attempt Tracker::Estimate(int link, const ImagePyramid& pyramid,
+                                   const ModelPose& predicted, const Rigid3d& start, int levels,
+                                   const EstimatorOptions& estimator, FrameEstimate* e,
+                                   const Attempt* from) const {
+  Attempt a;
+  a.start = start;
+  a.illumination = illumination_[link];
+  if (from) {  // go on from an earlier attempt's estimate
+    a.motion = from->motion;
+    a.illumination = from->illumination;
+  }
+  const std::vector<PointObservation> seen =
+      GatherVisible(link, predicted, start, &e->ms_visibility);
+  a.visible = static_cast<int>(seen.size());
+  const ScopedTimer timer(&e->ms_solve);
   const bool root = model_.links[link].parent < 0;
-  return EstimateLinkMotion(pyramid, observations, start.translation,
-                            /*estimate_translation=*/root, options_.estimator, motion);
+  a.summary = EstimateLinkMotion(pyramid, seen, start.translation, /*estimate_translation=*/root,
+                                 estimator, &a.motion, levels, &a.illumination);
+  return a;
 }
 
-// Step 6: a usable estimate moves the link from its start and its covariance
-// becomes the next frame's source of Sigma_P; a child's joint, not estimated,
-// takes its position uncertainty from the parent. Otherwise the link stays
-// at its start and keeps its last covariance.
-Rigid3d Tracker::Apply(int link, const LinkMotion& motion, const EstimateSummary& summary,
-                       const Rigid3d& start) {
-  if (!summary.usable) return start;
+bool Tracker::TooFewPoints(const EstimateSummary& s) const {
+  return s.PointsUsed() < options_.min_points;
+}
+
+// The largest RMS frame difference a link's estimate may have: the absolute
+// limit, or RATIO times its typical residual when that is known. The typical
+// is taken as at least twice the camera noise (the difference of two noisy
+// images alone has RMS sqrt(2) sigma_n), so that a clean sequence does not
+// make the bar too tight to pass.
+double Tracker::ResidualLimit(int link, double ratio) const {
+  const double typical = typical_residual_[link];
+  if (!std::isfinite(typical)) return options_.lost_residual_rms;
+  const double floor = 2 * options_.estimator.error_model.camera_noise_sigma;
+  return std::min(options_.lost_residual_rms, ratio * std::max(typical, floor));
+}
+
+// Whether a link's estimate is worth retrying: Check would call it lost, or
+// its residual is above retry_residual_rms.
+bool Tracker::Failed(int link, const EstimateSummary& s) const {
+  return !s.usable || TooFewPoints(s) || s.residual_rms > options_.retry_residual_rms ||
+         s.residual_rms > ResidualLimit(link, ResidualRatio());
+}
+
+// Re-acquiring, an estimate must fit about as well as the link usually does.
+double Tracker::ResidualRatio() const {
+  return lost_frames_ > 0 ? options_.recover_ratio : options_.lost_residual_ratio;
+}
+
+// A child that rotates with its parent: its angle to the parent is kept.
+Rigid3d Tracker::WithParentMotion(int link, const ModelPose& previous) const {
+  const int parent = model_.links[link].parent;
+  Rigid3d start = StartOnParent(link, previous);
+  start.rotation = pose_.cam_from_link[parent].rotation *
+                   previous.cam_from_link[parent].rotation.transpose() *
+                   previous.cam_from_link[link].rotation;
+  return start;
+}
+
+void Tracker::KeepTypicalResidual(const std::vector<EstimateSummary>& summaries,
+                                  const std::vector<bool>& carried) {
+  constexpr double kWeight = 0.2;  // of the newest frame: a memory of about five frames
+  for (size_t l = 0; l < summaries.size(); ++l) {
+    if (carried[l] || !summaries[l].usable) continue;
+    double& typical = typical_residual_[l];
+    const double r = summaries[l].residual_rms;
+    typical = std::isfinite(typical) ? (1 - kWeight) * typical + kWeight * r : r;
+  }
+}
+
+// Step 5 with a wider basin: a failed estimate is tried again at full depth
+// from the prediction, from no motion, and (a child) from its parent's
+// motion; the usable one with the smallest residual wins.
+Tracker::Attempt Tracker::EstimateWithRetries(int link, const ImagePyramid& pyramid,
+                                              const ModelPose& previous, const ModelPose& predicted,
+                                              int levels, FrameEstimate* e) const {
+  const Rigid3d predicted_start = StartOnParent(link, predicted);
+  Attempt best = Estimate(link, pyramid, predicted, predicted_start, levels, options_.estimator, e);
+  if (!Failed(link, best.summary)) return best;
+  const int deepest = options_.max_pyramid_levels;
+  // (start, levels) in the order tried: the prediction at the other depths
+  // (a coarse level can also lead astray; not while lost, when the
+  // prediction is a guess), then the other starts at full depth.
+  std::vector<std::pair<Rigid3d, int>> tries;
+  for (int depth = options_.pyramid_levels; depth <= deepest; ++depth) {
+    if (depth != levels && (lost_frames_ == 0 || depth == deepest)) {
+      tries.emplace_back(predicted_start, depth);
+    }
+  }
+  auto add = [&](const Rigid3d& start) {  // unless it is the prediction
+    if (!SameRigid(start, predicted_start)) tries.emplace_back(start, deepest);
+  };
+  add(StartOnParent(link, previous));
+  if (model_.links[link].parent >= 0) add(WithParentMotion(link, previous));
+  auto acceptable = [this](const EstimateSummary& s) { return s.usable && !TooFewPoints(s); };
+  // The search is quick (few iterations, no re-weighting); the winner is
+  // then solved to the end at full resolution.
+  EstimatorOptions quick = options_.estimator;
+  quick.reweightings = 0;
+  quick.max_iterations = std::min(quick.max_iterations, kSearchIterations);
+  int iterations = best.summary.iterations;
+  bool searched = false;
+  for (const auto& [start, depth] : tries) {
+    Attempt a = Estimate(link, pyramid, predicted, start, depth, quick, e);
+    iterations += a.summary.iterations;
+    if (acceptable(a.summary) &&
+        (!acceptable(best.summary) || a.summary.residual_rms < best.summary.residual_rms)) {
+      best = std::move(a);
+      searched = true;
+    }
+    if (!Failed(link, best.summary)) break;
+  }
+  if (searched) {
+    Attempt polished =
+        Estimate(link, pyramid, predicted, best.start, 1, options_.estimator, e, &best);
+    iterations += polished.summary.iterations;
+    if (acceptable(polished.summary)) best = std::move(polished);
+  }
+  best.summary.iterations = iterations;  // the effort of all the attempts
+  return best;
+}
+
+// Step 6: a usable estimate moves the link from its start; its covariance
+// becomes the next frame's source of Sigma_P and its illumination the next
+// frame's start. A child's joint, not estimated, takes its position
+// uncertainty from the parent. Otherwise the link stays at its start and
+// keeps its last covariance.
+Rigid3d Tracker::Apply(int link, const Attempt& estimate) {
+  const Rigid3d& start = estimate.start;
+  if (!estimate.summary.usable) return start;
   Rigid3d moved = start;
-  moved.rotation = RotationFromVector(motion.rotation) * start.rotation;
-  moved.translation += motion.translation;
-  covariance_[link] = summary.covariance;
+  moved.rotation = RotationFromVector(estimate.motion.rotation) * start.rotation;
+  moved.translation += estimate.motion.translation;
+  covariance_[link] = estimate.summary.covariance;
+  illumination_[link] = estimate.illumination;
   const int parent = model_.links[link].parent;
   if (parent >= 0) {
     const Eigen::Matrix<double, 3, 6> j =
-        PointJacobian(start.translation, pose_.cam_from_link[parent].translation);
+        PointMotionJacobian(start.translation, pose_.cam_from_link[parent].translation);
     covariance_[link].bottomRightCorner(3, 3) = j * covariance_[parent] * j.transpose();
   }
   return moved;
@@ -308,7 +533,8 @@ Rigid3d Tracker::Apply(int link, const LinkMotion& motion, const EstimateSummary
 
 // Whether the moved pose is trusted: e's status, lost_reason and message
 // (LostReason says which reason wins).
-void Tracker::Check(const std::vector<EstimateSummary>& summaries, FrameEstimate* e) const {
+void Tracker::Check(const std::vector<EstimateSummary>& summaries, const std::vector<bool>& carried,
+                    FrameEstimate* e) const {
   auto lost = [e](LostReason reason, std::string why) {
     e->status = TrackStatus::kLost;
     e->lost_reason = reason;
@@ -319,16 +545,27 @@ void Tracker::Check(const std::vector<EstimateSummary>& summaries, FrameEstimate
       return lost(LostReason::kNotFinite, "the estimate is not finite");
     }
   }
+  const double ratio = ResidualRatio();
+  std::string partial;
   for (size_t l = 0; l < model_.links.size(); ++l) {
     const EstimateSummary& s = summaries[l];
     const std::string& name = model_.links[l].name;
-    if (s.PointsUsed() < options_.min_points) {
-      return lost(LostReason::kTooFewPoints,
-                  name + ": " + std::to_string(s.PointsUsed()) + " observation points");
+    const std::string few = name + ": " + std::to_string(s.PointsUsed()) + " observation points";
+    if (carried[l]) {
+      if (partial.empty()) partial = few;
+      continue;
     }
+    if (TooFewPoints(s)) return lost(LostReason::kTooFewPoints, few);
     if (!s.usable) return lost(LostReason::kNotUsable, name + ": " + s.message);
     if (s.residual_rms > options_.lost_residual_rms) {
-      return lost(LostReason::kHighResidual, name + ": residual " + std::to_string(s.residual_rms));
+      return lost(LostReason::kHighResidual, name + ": residual " + FormatNumber(s.residual_rms));
+    }
+    const double limit = ResidualLimit(static_cast<int>(l), ratio);
+    if (s.residual_rms > limit) {
+      return lost(LostReason::kHighResidual,
+                  name + ": residual " + FormatNumber(s.residual_rms) + ", " +
+                      FormatNumber(s.residual_rms / typical_residual_[l]) + " x its typical " +
+                      FormatNumber(typical_residual_[l]));
     }
   }
   for (const JointPosition& j : JointPositions(model_, pose_)) {
@@ -336,6 +573,13 @@ void Tracker::Check(const std::vector<EstimateSummary>& summaries, FrameEstimate
         !camera_.Contains(camera_.Project(j.position_in_cam))) {
       return lost(LostReason::kJointOutside, "joint '" + j.name + "' left the image");
     }
+  }
+  if (!partial.empty()) {
+    e->status = TrackStatus::kPartial;
+    e->message = partial;
+  } else if (lost_frames_ > 0) {
+    e->status = TrackStatus::kRecovered;
+    e->message = "after " + std::to_string(lost_frames_) + " lost frames";
   }
 }
 
@@ -347,6 +591,7 @@ void Tracker::Record(int frame, double timestamp, const ModelPose& previous,
   e->timestamp = timestamp;
   e->pose = pose_;
   e->joints = JointPositions(model_, pose_);
+  e->joint_uncertainty = JointUncertainties(model_, camera_, pose_, covariance_);
   e->motion.resize(model_.links.size());
   for (size_t l = 0; l < model_.links.size(); ++l) {
     e->motion[l] = MotionBetween(previous.cam_from_link[l], pose_.cam_from_link[l]);
@@ -366,10 +611,17 @@ void Tracker::Record(int frame, double timestamp, const ModelPose& previous,
 // The next frame's prediction repeats this one's motion, unless it was lost.
 void Tracker::KeepForPrediction(const FrameEstimate& record) {
   for (size_t l = 0; l < model_.links.size(); ++l) {
-    last_motion_[l] = record.status == TrackStatus::kOk ? record.motion[l] : LinkMotion{};
+    last_motion_[l] = record.status == TrackStatus::kLost || record.status == TrackStatus::kSkipped
+                          ? LinkMotion{}
+                          : record.motion[l];
   }
   if (record.frame > last_frame_) last_step_ = record.frame - last_frame_;
   last_frame_ = record.frame;
+  if (record.status != TrackStatus::kLost && record.status != TrackStatus::kSkipped) {
+    last_good_motion_ = last_motion_;
+    last_good_step_ = record.frame > last_good_frame_ ? record.frame - last_good_frame_ : 1;
+    last_good_frame_ = record.frame;
+  }
 }
 
 }  // namespace mimic

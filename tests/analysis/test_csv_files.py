@@ -42,6 +42,42 @@ class MimicCsvTest:
         frames, positions, columns = track  # unpacks like a tuple too
         assert positions is track.positions
 
+    def test_tracker_joints_with_uncertainty(self, write):
+        # mimic-track's joints.csv: the truth's columns, then each joint's sigma
+        # along x, y, z (m) and in the image (px); nan where not known.
+        required, further = csv_files.read_columns_file()["joints.csv"]
+        header = ",".join(required + further)
+        assert header == "frame,joint,x,y,z,u,v,sigma_x,sigma_y,sigma_z,sigma_px"
+        path = write("joints.csv", header + "\n"
+                     "0,shoulder,-0.198,-0.267,1.45,230.1,118.6,0,0,0,0\n"
+                     "0,elbow,-0.067,0.013,1.45,289.2,245.4,0,0,0,0\n"
+                     "1,shoulder,-0.196,-0.266,1.451,231.2,119.1,0.0004,0.0005,0.002,0.31\n"
+                     "1,elbow,-0.068,0.015,1.452,288.4,246.1,0.0009,0.001,0.004,nan\n")
+        track = csv_files.read_joints(path)
+        assert track.has_sigma()
+        np.testing.assert_allclose(track.sigma("shoulder"), [[0, 0, 0], [0.0004, 0.0005, 0.002]])
+        assert track.sigma("elbow").shape == (2, 3)
+        np.testing.assert_allclose(track.sigma_px("shoulder"), [0, 0.31])
+        assert math.isnan(track.sigma_px("elbow")[1])
+        assert sorted(track.columns["elbow"]) == sorted(["u", "v", "sigma_x", "sigma_y",
+                                                         "sigma_z", "sigma_px"])
+
+    def test_joints_without_uncertainty(self, write):
+        # The ground truth's (and older tracks'): no sigma to give.
+        track = csv_files.read_joints(write("joints.csv", GOOD_JOINTS))
+        assert not track.has_sigma()
+        assert track.sigma("elbow") is None and track.sigma_px("elbow") is None
+
+    def test_uncertainty_is_checked(self, write):
+        header = "frame,joint,x,y,z,u,v,sigma_x,sigma_y,sigma_z,sigma_px\n"
+        negative = write("joints.csv", header + "0,a,0,0,1,5,5,0.001,-0.002,0.001,0.5\n")
+        self.assert_csv_error(negative, "frame 0", "joint 'a'", "column 'sigma_y'", "negative")
+        infinite = write("joints.csv", header + "0,a,0,0,1,5,5,0.001,0.002,inf,0.5\n")
+        self.assert_csv_error(infinite, "line 2", "column 'sigma_z'", "not finite")
+        # nan is "not known" only in the sigma columns.
+        unknown = write("joints.csv", header + "0,a,0,0,1,5,5,nan,nan,nan,nan\n")
+        assert np.isnan(csv_files.read_joints(unknown).sigma("a")).all()
+
     def test_only_required_columns(self, write):
         path = write("joints.csv", "frame,joint,x,y,z\n0,a,1,2,3\n1,a,1,2,4\n")
         track = csv_files.read_joints(path)

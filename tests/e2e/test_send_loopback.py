@@ -101,8 +101,8 @@ def test_lost_and_skipped_frames_hold_the_last_good_command(sent):
         if command is None:
             continue
         assert command["status"] == statuses.get(k), f"command {k}: stats.csv differs"
-        if command["status"] == "ok":
-            assert not command["held"], f"command {k}: ok but held"
+        if command["status"] in ("ok", "recovered"):
+            assert not command["held"], f"command {k}: {command['status']} but held"
             last_good = command["joints"]
         else:
             assert command["held"], f"command {k}: {command['status']} but not held"

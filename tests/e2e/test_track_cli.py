@@ -137,6 +137,15 @@ class TrackCliTest:
         for joint, columns in tables["joints"].columns.items():
             for axis in ("u", "v"):
                 assert np.abs(columns[axis] - self.truth.columns[joint][axis]).max() < 1.5
+        # Each joint's uncertainty: none in the ground truth; from the tracker
+        # zero at the initialisation, then positive and below the 2 mm it is
+        # accurate to (the seed's estimates are good to a fraction of that).
+        assert not self.truth.has_sigma() and tables["joints"].has_sigma()
+        for joint in tables["joints"].positions:
+            sigma, sigma_px = tables["joints"].sigma(joint), tables["joints"].sigma_px(joint)
+            assert np.all(sigma[0] == 0) and sigma_px[0] == 0, joint
+            assert np.all(sigma[1:] > 0) and np.all(sigma[1:] < MAX_JOINT_ERROR_M), joint
+            assert np.all(sigma_px[1:] > 0), joint
         motion = tables["motion"]
         first = motion.frames == 0
         for column in ("dtx", "dty", "dtz", "drx", "dry", "drz"):

@@ -17,6 +17,7 @@
 #include "mimic/core/camera.h"
 #include "mimic/model/model.h"
 #include "mimic/model/render.h"
+#include "mimic/tracking/joint_uncertainty.h"
 #include "mimic/tracking/tracker.h"
 
 namespace mimic {
@@ -26,17 +27,24 @@ extern const char* const kJointsHeader;
 extern const char* const kMotionHeader;
 extern const char* const kPosesHeader;
 extern const char* const kStatsHeader;
+// joints.csv as mimic-synth writes the ground truth: kJointsHeader's columns
+// through v (WriteJointRow's), without the tracker's uncertainty columns.
+const std::string& GroundTruthJointsHeader();
 
 // The rows of one frame of joints.csv, poses.csv and motion.csv, as the
 // tracker writes them (TrackWriter) and mimic-synth its ground truth, so that
 // the two compare number for number (FormatCsvNumber).
 //
-// A joint's row: its camera coordinates and PIXEL.
+// A joint's ground-truth row (GroundTruthJointsHeader): its camera
+// coordinates and PIXEL.
 void WriteJointRow(std::ostream& out, int frame, const std::string& joint,
                    const Eigen::Vector3d& position_in_cam, const Eigen::Vector2d& pixel);
-// A row per joint; the pixel is NaN for a joint not in front of the camera.
+// The tracker's row per joint (kJointsHeader): WriteJointRow's columns, the
+// pixel NaN for a joint not in front of the camera, then the joint's
+// uncertainty: sigma_x, sigma_y, sigma_z (m) and sigma_px (px). UNCERTAINTY is
+// parallel to JOINTS, or empty: all four NaN (not known).
 void WriteJointRows(std::ostream& out, int frame, const std::vector<JointPosition>& joints,
-                    const Camera& camera);
+                    const std::vector<JointUncertainty>& uncertainty, const Camera& camera);
 // A row per link: cam_from_link's translation and rotation vector.
 void WritePoseRows(std::ostream& out, int frame, const Model& model, const ModelPose& pose);
 // A row per link: translation, then rotation vector (one LinkMotion per link).

@@ -22,10 +22,10 @@ namespace mimic {
 
 struct RobotCommand {
   uint64_t sequence = 0;
-  double capture_time = 0;               // the frame's timestamp (s)
-  double send_time = 0;                  // wall clock when sent (s since the epoch)
-  std::string status;                    // the tracker's: "ok", "lost", "skipped"
-  bool held = false;                     // joints are the last good command's, not this frame's
+  double capture_time = 0;  // the frame's timestamp (s)
+  double send_time = 0;     // wall clock when sent (s since the epoch)
+  std::string status;       // the tracker's: "ok", "recovered", "partial", "lost", "skipped"
+  bool held = false;        // joints are the last good command's, not this frame's
   std::map<std::string, double> joints;  // robot joint angles (rad); empty if held before any good
   std::string message;                   // why it is held; empty otherwise
 };
@@ -51,8 +51,9 @@ class CommandSender {
   CommandSender(const CommandSender&) = delete;
   CommandSender& operator=(const CommandSender&) = delete;
 
-  // Sends `posture` if status is "ok" and every angle is finite, and
-  // remembers it as the last good command; otherwise sends the last good
+  // Sends `posture` if status is "ok" or "recovered" (a pose to act on) and
+  // every angle is finite, and remembers it as the last good command;
+  // otherwise sends the last good
   // joints with held = true, the given status and a message saying why
   // (`reason`, e.g. the tracker's, is added to it). Returns what it sent.
   // Never blocks and never throws for a failed send (e.g. ECONNREFUSED when

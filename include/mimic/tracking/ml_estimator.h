@@ -48,6 +48,9 @@ struct EstimatorOptions {
   int reweightings = 2;            // extra solves at full resolution with sigma_i recomputed
   double update_tolerance = 1e-7;  // stop re-weighting below this change (rad, m)
   double huber_threshold = 0;      // in sigmas; 0 = the pure Gaussian ML estimate
+  // Estimate an Illumination with the motion (EstimateLinkMotion's
+  // ILLUMINATION); false keeps gain 1 and bias 0, the seed's likelihood.
+  bool estimate_illumination = true;
   // False, with the offending option named in *WHY (error_model's as
   // "error_model.NAME"), when a value is out of range.
   bool IsValid(std::string* why = nullptr) const;
@@ -59,6 +62,15 @@ struct PointObservation {
   Eigen::Vector3d normal = Eigen::Vector3d::Zero();  // camera coordinates
   Eigen::Matrix3d position_covariance = Eigen::Matrix3d::Zero();  // Sigma_P, m^2
   const ObservationPoint* source = nullptr;  // reference intensities and gradients
+};
+
+// The brightness change of a link between its points' reference and this
+// frame, I_k = gain * I_i + bias: a camera's auto exposure, a light that
+// dims, shading as the link turns. Estimated with the motion, so the
+// frame difference becomes FD_i = I_k(pi(P')) - gain * I_i - bias.
+struct Illumination {
+  double gain = 1;  // kept within [0.5, 2]
+  double bias = 0;  // grey levels
 };
 
 struct LinkMotion {
@@ -112,10 +124,16 @@ struct EstimateSummary {
 
 // Estimates the motion of one link about `center`; only the rotation when
 // `estimate_translation` is false (a child on its spherical joint).
-// `motion` holds the starting value and receives the estimate.
+// `motion` holds the starting value and receives the estimate. Coarse to
+// fine over the finest LEVELS levels of FRAME (0: all of them). With
+// ILLUMINATION and options.estimate_illumination, it is the starting value
+// of the link's brightness change and receives its estimate; otherwise
+// gain 1 and bias 0 are assumed. The covariance is the motion's with the
+// illumination estimated alongside (marginal).
 EstimateSummary EstimateLinkMotion(const ImagePyramid& frame,
                                    const std::vector<PointObservation>& points,
                                    const Eigen::Vector3d& center, bool estimate_translation,
-                                   const EstimatorOptions& options, LinkMotion* motion);
+                                   const EstimatorOptions& options, LinkMotion* motion,
+                                   int levels = 0, Illumination* illumination = nullptr);
 
 }  // namespace mimic

@@ -18,6 +18,7 @@
 #include "mimic/model/render.h"
 #include "mimic/tracking/image_pyramid.h"
 #include "mimic/tracking/initialize.h"
+#include "mimic/tracking/joint_uncertainty.h"
 #include "mimic/tracking/ml_estimator.h"
 #include "mimic/tracking/observation_points.h"
 
@@ -26,11 +27,28 @@ namespace mimic {
 struct TrackerOptions {
   ObservationOptions points;
   EstimatorOptions estimator;
-  int pyramid_levels = 2;                    // 1 = full resolution only
-  double smoothing_sigma = 0.7;              // Gaussian blur of every frame, pixels (0 = none)
-  bool predict_motion = true;                // start each frame from the last frame's motion
-  int min_points = 20;                       // per link; fewer and the frame is lost
-  double lost_residual_rms = 30;             // grey levels; a larger RMS frame difference is lost
+  // Coarse to fine, the depth chosen per frame from the predicted motion:
+  // pyramid_levels when it is small (1 = full resolution only), one level
+  // more for every doubling of the predicted image motion beyond
+  // level_basin_px, at most max_pyramid_levels. A frame whose estimate
+  // fails is retried at max_pyramid_levels.
+  int pyramid_levels = 2;
+  int max_pyramid_levels = 4;
+  double level_basin_px = 16;  // predicted motion, pixels, that pyramid_levels bridges
+  // A link's estimate has failed, and is retried from other starts (the
+  // prediction at full depth, no motion, its parent's motion), when it is
+  // not usable, rests on fewer than min_points points or its RMS frame
+  // difference is above this (grey levels). The best by residual is kept.
+  double retry_residual_rms = 15;
+  double smoothing_sigma = 0.7;   // Gaussian blur of every frame, pixels (0 = none)
+  bool predict_motion = true;     // start each frame from the last frame's motion
+  int min_points = 20;            // per link; fewer and the frame is lost
+  double lost_residual_rms = 30;  // grey levels; a larger RMS frame difference is lost
+  // ... and so is one above this multiple of the link's typical residual (a
+  // running mean over its good frames): what fits well depends on texture,
+  // noise and blur. Re-acquiring after a loss, the bar is recover_ratio.
+  double lost_residual_ratio = 2;
+  double recover_ratio = 1.5;
   double visibility_depth_tolerance = 0.01;  // metres between a point and the rendered surface
   // Observation points follow the surface: after a good frame, a link whose
   // visible points have fallen below this fraction of those it was last
@@ -47,17 +65,33 @@ struct TrackerOptions {
   bool IsValid(std::string* why = nullptr) const;
 };
 
-enum class TrackStatus { kOk, kLost, kSkipped };
-const char* TrackStatusName(TrackStatus status);  // "ok", "lost", "skipped"
+// What a frame's pose is worth (stats.csv's status):
+//   ok         every link estimated and checked: a pose to act on;
+//   recovered  the same, on the first frame after a loss: the track was
+//              re-acquired by the search around the last good pose;
+//   partial    the links that could be estimated are, but a child link had
+//              too few visible points (turned away, hidden) and rides on its
+//              parent, keeping its last angle to it: a best guess, not to act on;
+//   lost       the estimate failed; the pose is the last trusted one, and the
+//              next frames search around it;
+//   skipped    the frame could not be compared (unreadable, wrong size).
+// Consumers act on ok and recovered (TrackStatusIsGood) and hold otherwise.
+enum class TrackStatus { kOk, kLost, kSkipped, kRecovered, kPartial };
+const char* TrackStatusName(TrackStatus status);  // "ok", "lost", "skipped", ...
+inline bool TrackStatusIsGood(TrackStatus status) {
+  return status == TrackStatus::kOk || status == TrackStatus::kRecovered;
+}
 
 // Why a frame was lost. The first link (in tree order) with a reason gives
 // it, then the first joint; a pose that is not finite overrides them all.
 // FrameEstimate::message says it in words, with the link or joint.
 enum class LostReason {
   kNone,
-  kTooFewPoints,  // "LINK: N observation points": fewer than min_points used
+  kTooFewPoints,  // "LINK: N observation points": fewer than min_points used (the root;
+                  // a child with too few is carried: kPartial, the same message)
   kNotUsable,     // "LINK: " + the estimator's message (EstimateSummary::usable)
   kHighResidual,  // "LINK: residual R": RMS frame difference above lost_residual_rms
+                  // ("LINK: residual R, N x its typical T": above lost_residual_ratio)
   kJointOutside,  // "joint 'NAME' left the image" (or went behind the camera)
   kNotFinite,     // "the estimate is not finite"
 };
@@ -74,6 +108,9 @@ struct FrameEstimate {
   // translation.
   std::vector<LinkMotion> motion;
   std::vector<JointPosition> joints;
+  // Parallel to joints: the pose's covariance carried to each joint (the
+  // first frame's and a lost frame's are those of the last estimates).
+  std::vector<JointUncertainty> joint_uncertainty;
   // Effort and timing.
   int iterations = 0;
   int points = 0;
@@ -128,16 +165,48 @@ class Tracker {
   // (FrameEstimate::ms_*) a step is charged to.
   ImagePyramid BuildPyramid(const cv::Mat& grey, double* timer_ms) const;
   ModelPose Predict(int frame) const;
+  // One estimate of the whole chain from one predicted pose, checked.
+  struct Chain {
+    ModelPose pose;
+    std::vector<Eigen::Matrix<double, 6, 6>> covariance;
+    std::vector<Illumination> illumination;
+    std::vector<EstimateSummary> summaries;
+    std::vector<int> visible;   // per link, observation points visible at the prediction
+    std::vector<bool> carried;  // per link, riding on its parent (too few points)
+    TrackStatus status = TrackStatus::kOk;
+    LostReason lost_reason = LostReason::kNone;
+    std::string message;
+  };
+  Chain EstimateChain(const ImagePyramid& pyramid, const ModelPose& previous,
+                      const ModelPose& predicted, FrameEstimate* e);
   void RenderVisibility(const ModelPose& predicted, double* timer_ms);
   Rigid3d StartOnParent(int link, const ModelPose& predicted) const;
+  int LevelsFor(const ModelPose& previous, const ModelPose& predicted) const;
   std::vector<PointObservation> GatherVisible(int link, const ModelPose& predicted,
                                               const Rigid3d& start, double* timer_ms) const;
-  EstimateSummary Estimate(int link, const ImagePyramid& pyramid,
-                           const std::vector<PointObservation>& observations, const Rigid3d& start,
-                           LinkMotion* motion, double* timer_ms) const;
-  Rigid3d Apply(int link, const LinkMotion& motion, const EstimateSummary& summary,
-                const Rigid3d& start);
-  void Check(const std::vector<EstimateSummary>& summaries, FrameEstimate* e) const;
+  // One estimate of a link's motion from one start.
+  struct Attempt {
+    Rigid3d start;
+    LinkMotion motion;
+    Illumination illumination;
+    EstimateSummary summary;
+    int visible = 0;  // observation points visible at the prediction
+  };
+  Attempt Estimate(int link, const ImagePyramid& pyramid, const ModelPose& predicted,
+                   const Rigid3d& start, int levels, const EstimatorOptions& estimator,
+                   FrameEstimate* e, const Attempt* from = nullptr) const;
+  bool Failed(int link, const EstimateSummary& summary) const;
+  Rigid3d WithParentMotion(int link, const ModelPose& previous) const;
+  Attempt EstimateWithRetries(int link, const ImagePyramid& pyramid, const ModelPose& previous,
+                              const ModelPose& predicted, int levels, FrameEstimate* e) const;
+  Rigid3d Apply(int link, const Attempt& estimate);
+  bool TooFewPoints(const EstimateSummary& summary) const;
+  double ResidualLimit(int link, double ratio) const;
+  double ResidualRatio() const;
+  void Check(const std::vector<EstimateSummary>& summaries, const std::vector<bool>& carried,
+             FrameEstimate* e) const;
+  void KeepTypicalResidual(const std::vector<EstimateSummary>& summaries,
+                           const std::vector<bool>& carried);
   void Record(int frame, double timestamp, const ModelPose& previous,
               const std::vector<EstimateSummary>& summaries, FrameEstimate* e) const;
   void KeepForPrediction(const FrameEstimate& record);
@@ -153,7 +222,14 @@ class Tracker {
   // The frame numbers last_motion_ spans, so that the prediction scales with
   // the gap to the next frame (a live camera's drops make gaps uneven).
   int last_frame_ = 0, last_step_ = 1;
+  // The same of the last frame that was not lost: while lost, the
+  // prediction goes on with that motion from the last good pose.
+  std::vector<LinkMotion> last_good_motion_;
+  int last_good_frame_ = 0, last_good_step_ = 1;
   std::vector<Eigen::Matrix<double, 6, 6>> covariance_;  // per link, of its last estimate
+  std::vector<Illumination> illumination_;  // per link: this frame against its points' reference
+  std::vector<double> typical_residual_;  // per link: running mean over good frames; NaN: none yet
+  int lost_frames_ = 0;                   // consecutive lost frames before this one
   std::vector<ObservationPoint> points_;
   std::vector<int> given_points_;  // per link: how many points it was last given
   ModelTexture texture_;

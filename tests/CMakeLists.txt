@@ -33,6 +33,7 @@ mimic_add_test(test_image_effects opencv_imgproc opencv_imgcodecs opencv_videoio
 mimic_add_test(test_frame_source opencv_imgproc opencv_imgcodecs opencv_videoio)
 mimic_add_test(test_ml_estimator Ceres::ceres opencv_imgproc opencv_imgcodecs)
 mimic_add_test(test_tracker opencv_imgproc opencv_imgcodecs)
+mimic_add_test(test_keep_track opencv_imgproc opencv_imgcodecs)
 mimic_add_test(test_joint_uncertainty opencv_imgproc)
 mimic_add_test(test_csv_columns)
 mimic_add_test(test_data_files)

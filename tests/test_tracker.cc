@@ -22,55 +22,15 @@
 #include "mimic/tracking/initialize.h"
 #include "mimic/tracking/observation_points.h"
 #include "mimic/tracking/tracker.h"
+#include "seed_arm_frames.h"
 
 namespace mimic {
 namespace {
 
 namespace fs = std::filesystem;
 
-const std::string kSeedArm = std::string(MIMIC_DATA_DIR) + "/scenarios/seed_arm.yaml";
 const std::string kReachHand = std::string(MIMIC_DATA_DIR) + "/scenarios/reach_hand.yaml";
 constexpr int kTrackedFrames = 30;
-
-const Scenario& SeedArm() {
-  static const Scenario* scenario = new Scenario(LoadScenario(kSeedArm));
-  return *scenario;
-}
-
-cv::Mat ToGrey(const cv::Mat& image) {
-  if (image.channels() == 1) return image;
-  cv::Mat grey;
-  cv::cvtColor(image, grey, cv::COLOR_BGR2GRAY);  // as the frame sources convert
-  return grey;
-}
-
-// Grey frame k of seed_arm exactly as mimic-synth writes it, rendered once.
-const cv::Mat& SeedFrame(int k) {
-  static std::map<int, cv::Mat>* cache = new std::map<int, cv::Mat>;
-  auto it = cache->find(k);
-  if (it == cache->end()) {
-    const Scenario& s = SeedArm();
-    const Renderer renderer(s.camera, s.render);
-    it = cache->emplace(k, ToGrey(RenderScenarioFrame(s, renderer, k))).first;
-  }
-  return it->second;
-}
-
-ModelPose TruePose(const Scenario& s, int k) {
-  return ForwardKinematics(s.model, s.trajectory.At(s.model, k));
-}
-
-// What mimic-synth writes to init.yaml: frame 0's joint pixels and the
-// scenario's link dimensions.
-InitData TrueInit(const Scenario& s) {
-  InitData init;
-  for (const JointPosition& j : JointPositions(s.model, TruePose(s, 0))) {
-    init.joint_pixels[j.name] = s.camera.Project(j.position_in_cam);
-  }
-  init.dimensions = s.dimensions;
-  init.source_path = "true-init";
-  return init;
-}
 
 std::string TempDir(const std::string& name) {
   const fs::path dir = fs::path(MIMIC_TEST_TMP_DIR) / "tracker" / name;
@@ -111,16 +71,6 @@ bool FiniteEstimate(const FrameEstimate& e) {
   }
   for (const JointPosition& j : e.joints) finite = finite && j.position_in_cam.allFinite();
   return finite;
-}
-
-double MaxJointError(const FrameEstimate& e, const std::vector<JointPosition>& truth) {
-  EXPECT_EQ(e.joints.size(), truth.size());
-  double worst = 0;
-  for (size_t j = 0; j < std::min(e.joints.size(), truth.size()); ++j) {
-    EXPECT_EQ(e.joints[j].name, truth[j].name);
-    worst = std::max(worst, (e.joints[j].position_in_cam - truth[j].position_in_cam).norm());
-  }
-  return worst;
 }
 
 // ---- 1. Initialisation ------------------------------------------------------

@@ -51,7 +51,7 @@ class LinkCostFunction : public ceres::CostFunction {
   LinkCostFunction(const ImagePyramid& frame, int level,
                    const std::vector<PointObservation>& points,
                    const std::vector<double>& inverse_sigma, const Eigen::Vector3d& center,
-                   bool with_translation, bool with_illumination)
+                   bool with_translation, bool with_illumination, const double* illumination)
       : grid_(frame.image(level).ptr<float>(), 0, frame.image(level).rows, 0,
               frame.image(level).cols),
         image_(grid_),
@@ -61,7 +61,9 @@ class LinkCostFunction : public ceres::CostFunction {
         inverse_sigma_(inverse_sigma),
         center_(center),
         with_translation_(with_translation),
-        illumination_block_(with_illumination ? (with_translation ? 2 : 1) : -1) {
+        illumination_block_(with_illumination ? (with_translation ? 2 : 1) : -1),
+        fixed_gain_(illumination[0]),
+        fixed_bias_(illumination[1]) {
     set_num_residuals(static_cast<int>(points.size()));
     mutable_parameter_block_sizes()->push_back(3);
     if (with_translation) mutable_parameter_block_sizes()->push_back(3);
@@ -76,8 +78,8 @@ class LinkCostFunction : public ceres::CostFunction {
         with_translation_ ? Eigen::Vector3d(Eigen::Map<const Eigen::Vector3d>(parameters[1]))
                           : Eigen::Vector3d::Zero();
     const int ib = illumination_block_;
-    const double gain = ib >= 0 ? parameters[ib][0] : 1.0;
-    const double bias = ib >= 0 ? parameters[ib][1] : 0.0;
+    const double gain = ib >= 0 ? parameters[ib][0] : fixed_gain_;
+    const double bias = ib >= 0 ? parameters[ib][1] : fixed_bias_;
     const Eigen::Matrix3d rotation = RotationFromVector(Eigen::Vector3d(w));
     const bool want_w = jacobians && jacobians[0];
     const bool want_t = jacobians && with_translation_ && jacobians[1];
@@ -127,7 +129,8 @@ class LinkCostFunction : public ceres::CostFunction {
   const std::vector<double>& inverse_sigma_;
   Eigen::Vector3d center_;
   bool with_translation_;
-  int illumination_block_;  // index of (gain, bias) in the parameters; -1: not estimated
+  int illumination_block_;          // index of (gain, bias) in the parameters; -1: not estimated
+  double fixed_gain_, fixed_bias_;  // (gain, bias) when not estimated
 };
 
 // 1 / sigma_i for every point at one level, at the current estimate.
@@ -303,10 +306,15 @@ EstimateSummary EstimateLinkMotion(const ImagePyramid& frame,
       const LinkMotion before = *motion;
       const std::vector<double> inverse_sigma =
           InverseSigmas(frame, level, points, center, *motion, options.error_model);
+      // The illumination is estimated at full resolution only: at the coarse
+      // levels a free gain and bias flatten the cost of a far-off start (the
+      // gain at its bound, the bias taking up the mean) and narrow the basin
+      // the levels are for; there it stays at its start.
+      const bool illumination_here = with_illumination && level == 0;
       auto* cost = new LinkCostFunction(frame, level, points, inverse_sigma, center,
-                                        estimate_translation, with_illumination);
+                                        estimate_translation, illumination_here, photometric);
       summary.iterations += Solve(cost, options.huber_threshold, motion, estimate_translation,
-                                  with_illumination ? photometric : nullptr, options.max_iterations,
+                                  illumination_here ? photometric : nullptr, options.max_iterations,
                                   &summary.termination);
       const double change = std::max((motion->rotation - before.rotation).norm(),
                                      (motion->translation - before.translation).norm());
@@ -324,7 +332,7 @@ EstimateSummary EstimateLinkMotion(const ImagePyramid& frame,
   const std::vector<double> inverse_sigma =
       InverseSigmas(frame, 0, points, center, *motion, options.error_model);
   LinkCostFunction cost(frame, 0, points, inverse_sigma, center, estimate_translation,
-                        with_illumination);
+                        with_illumination, photometric);
   const int n = static_cast<int>(points.size());
   const int k = estimate_translation ? 6 : 3;       // motion parameters
   const int all = k + (with_illumination ? 2 : 0);  // ... and (gain, bias)

@@ -17,8 +17,11 @@ std::string WrongFrame(const cv::Mat& grey, const Camera& camera) {
          ", the camera " + std::to_string(camera.width) + "x" + std::to_string(camera.height);
 }
 
-// Ceres iterations per level for each start a failed estimate is retried from.
+// A failed estimate is retried from other starts with at most this many
+// Ceres iterations per level, on at most this many of its points.
 constexpr int kSearchIterations = 8;
+constexpr int kSearchPoints = 400;
+constexpr double kFirstTypicalResidual = 3;  // sigma_n; see Initialise
 
 bool SameRigid(const Rigid3d& x, const Rigid3d& y) {
   return (x.rotation - y.rotation).cwiseAbs().maxCoeff() < 1e-12 &&
@@ -150,7 +153,12 @@ FrameEstimate Tracker::Initialise(const cv::Mat& grey, const InitData& init, dou
   last_motion_.assign(model_.links.size(), LinkMotion{});
   covariance_.assign(model_.links.size(), Eigen::Matrix<double, 6, 6>::Zero());
   illumination_.assign(model_.links.size(), Illumination{});
-  typical_residual_.assign(model_.links.size(), NAN);
+  // Until a frame has been tracked, a link's typical residual is taken as
+  // kFirstTypicalResidual sigma_n, about twice what camera noise alone gives:
+  // a first step that diverged still fits at a residual of 15 to 20.
+  typical_residual_.assign(
+      model_.links.size(),
+      kFirstTypicalResidual * options_.estimator.error_model.camera_noise_sigma);
   lost_frames_ = 0;
   last_frame_ = frame;
   last_step_ = 1;
@@ -389,8 +397,12 @@ std::vector<PointObservation> Tracker::GatherVisible(int link, const ModelPose& 
 // The points are those visible at the prediction, seen from START.
 Tracker::Attempt Tracker::Estimate(int link, const ImagePyramid& pyramid,
                                    const ModelPose& predicted, const Rigid3d& start, int levels,
-                                   const EstimatorOptions& estimator, FrameEstimate* e,
-                                   const Attempt* from) const {
+                                   bool quick, FrameEstimate* e, const Attempt* from) const {
+  EstimatorOptions estimator = options_.estimator;
+  if (quick) {  // a search: few iterations, no re-weighting, a sample of the points
+    estimator.reweightings = 0;
+    estimator.max_iterations = std::min(estimator.max_iterations, kSearchIterations);
+  }
   Attempt a;
   a.start = start;
   a.illumination = illumination_[link];
@@ -398,9 +410,14 @@ Tracker::Attempt Tracker::Estimate(int link, const ImagePyramid& pyramid,
     a.motion = from->motion;
     a.illumination = from->illumination;
   }
-  const std::vector<PointObservation> seen =
-      GatherVisible(link, predicted, start, &e->ms_visibility);
+  std::vector<PointObservation> seen = GatherVisible(link, predicted, start, &e->ms_visibility);
   a.visible = static_cast<int>(seen.size());
+  if (quick && seen.size() > size_t(kSearchPoints)) {  // an even sample of them
+    const double stride = double(seen.size()) / kSearchPoints;
+    std::vector<PointObservation> sample;
+    for (int i = 0; i < kSearchPoints; ++i) sample.push_back(seen[size_t(i * stride)]);
+    seen = std::move(sample);
+  }
   const ScopedTimer timer(&e->ms_solve);
   const bool root = model_.links[link].parent < 0;
   a.summary = EstimateLinkMotion(pyramid, seen, start.translation, /*estimate_translation=*/root,
@@ -464,8 +481,11 @@ Tracker::Attempt Tracker::EstimateWithRetries(int link, const ImagePyramid& pyra
                                               const ModelPose& previous, const ModelPose& predicted,
                                               int levels, FrameEstimate* e) const {
   const Rigid3d predicted_start = StartOnParent(link, predicted);
-  Attempt best = Estimate(link, pyramid, predicted, predicted_start, levels, options_.estimator, e);
-  if (!Failed(link, best.summary)) return best;
+  // While lost, every start is a search; otherwise the prediction is
+  // normally right and solved to the end at once.
+  const bool searching = lost_frames_ > 0;
+  Attempt best = Estimate(link, pyramid, predicted, predicted_start, levels, searching, e);
+  if (!searching && !Failed(link, best.summary)) return best;
   const int deepest = options_.max_pyramid_levels;
   // (start, levels) in the order tried: the prediction at the other depths
   // (a coarse level can also lead astray; not while lost, when the
@@ -482,26 +502,26 @@ Tracker::Attempt Tracker::EstimateWithRetries(int link, const ImagePyramid& pyra
   add(StartOnParent(link, previous));
   if (model_.links[link].parent >= 0) add(WithParentMotion(link, previous));
   auto acceptable = [this](const EstimateSummary& s) { return s.usable && !TooFewPoints(s); };
-  // The search is quick (few iterations, no re-weighting); the winner is
-  // then solved to the end at full resolution.
-  EstimatorOptions quick = options_.estimator;
-  quick.reweightings = 0;
-  quick.max_iterations = std::min(quick.max_iterations, kSearchIterations);
+  // The search is quick; the winner is then solved to the end at full
+  // resolution with all its points.
   int iterations = best.summary.iterations;
-  bool searched = false;
+  bool searched = searching;
   for (const auto& [start, depth] : tries) {
-    Attempt a = Estimate(link, pyramid, predicted, start, depth, quick, e);
+    if (!Failed(link, best.summary)) break;
+    Attempt a = Estimate(link, pyramid, predicted, start, depth, /*quick=*/true, e);
     iterations += a.summary.iterations;
     if (acceptable(a.summary) &&
         (!acceptable(best.summary) || a.summary.residual_rms < best.summary.residual_rms)) {
       best = std::move(a);
       searched = true;
     }
-    if (!Failed(link, best.summary)) break;
   }
-  if (searched) {
-    Attempt polished =
-        Estimate(link, pyramid, predicted, best.start, 1, options_.estimator, e, &best);
+  // Not when even the best is far from passing: the frame is lost anyway,
+  // and a lost frame should cost little.
+  const bool promising = acceptable(best.summary) &&
+                         best.summary.residual_rms <= 2 * ResidualLimit(link, ResidualRatio());
+  if (searched && promising) {
+    Attempt polished = Estimate(link, pyramid, predicted, best.start, 1, /*quick=*/false, e, &best);
     iterations += polished.summary.iterations;
     if (acceptable(polished.summary)) best = std::move(polished);
   }

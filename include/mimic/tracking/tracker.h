@@ -193,8 +193,8 @@ class Tracker {
     int visible = 0;  // observation points visible at the prediction
   };
   Attempt Estimate(int link, const ImagePyramid& pyramid, const ModelPose& predicted,
-                   const Rigid3d& start, int levels, const EstimatorOptions& estimator,
-                   FrameEstimate* e, const Attempt* from = nullptr) const;
+                   const Rigid3d& start, int levels, bool quick, FrameEstimate* e,
+                   const Attempt* from = nullptr) const;
   bool Failed(int link, const EstimateSummary& summary) const;
   Rigid3d WithParentMotion(int link, const ModelPose& previous) const;
   Attempt EstimateWithRetries(int link, const ImagePyramid& pyramid, const ModelPose& previous,

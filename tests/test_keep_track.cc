@@ -363,8 +363,11 @@ TEST(KeepTrack, AChildWithNoVisiblePointsIsPartialAndItsParentIsTracked) {
       worst_joint = std::max(worst_joint, MaxJointError(f, truth[k]));
     }
   }
-  // Measured: partial from frame 25 on, except frame 26 (ok: 20-odd points
-  // were visible at its prediction again): 20 frames.
+  // Measured: partial from frame 25 to the end, 21 frames: the 20-odd points
+  // visible again at frame 26 do not flip the forearm back to ok (a carried
+  // link comes back with twice min_points; without that, frame 26 was ok
+  // and 13.4 mm off).
+  EXPECT_EQ(partial, s.frames - first_partial);
   EXPECT_GE(partial, 10);
   EXPECT_GE(first_partial, 15);
   EXPECT_EQ(first_not_ok, first_partial);
@@ -373,8 +376,8 @@ TEST(KeepTrack, AChildWithNoVisiblePointsIsPartialAndItsParentIsTracked) {
   RecordProperty("first_partial_frame", first_partial);
   RecordProperty("lost_frames", lost);
   RecordProperty("max_upper_arm_joint_error_mm", Mm(worst_parent));
-  // Not asserted: the wrist is where the forearm's last estimates from its
-  // last few points put it (13.4 mm off, measured).
+  // Not asserted: the wrist is where the forearm's last estimate put it
+  // (7.6 mm off, measured).
   RecordProperty("max_joint_error_mm", Mm(worst_joint));
 }
 

@@ -160,6 +160,7 @@ FrameEstimate Tracker::Initialise(const cv::Mat& grey, const InitData& init, dou
       model_.links.size(),
       kFirstTypicalResidual * options_.estimator.error_model.camera_noise_sigma);
   lost_frames_ = 0;
+  carried_.assign(model_.links.size(), false);
   last_frame_ = frame;
   last_step_ = 1;
   last_good_motion_ = last_motion_;
@@ -216,6 +217,7 @@ FrameEstimate Tracker::Track(const cv::Mat& grey, int frame, double timestamp) {
     pose_ = chain.pose;
     covariance_ = chain.covariance;
     illumination_ = chain.illumination;
+    carried_ = chain.carried;
     KeepTypicalResidual(summaries, chain.carried);
     std::vector<int> refreshable = chain.visible;  // a carried link's pose is a guess
     for (size_t l = 0; l < chain.carried.size(); ++l) {
@@ -246,8 +248,11 @@ Tracker::Chain Tracker::EstimateChain(const ImagePyramid& pyramid, const ModelPo
   for (int l = 0; l < static_cast<int>(links); ++l) {
     Attempt a = EstimateWithRetries(l, pyramid, previous, predicted, levels, e);
     const int parent = model_.links[l].parent;
-    if (parent >= 0 && TooFewPoints(a.summary) && !chain.carried[parent]) {
-      // Nothing to see it by: it keeps its angle to its parent.
+    // A link carried on the last frame comes back with twice the points, so
+    // that a few points coming into view do not flip it between partial and ok.
+    const int needed = carried_[l] ? 2 * options_.min_points : options_.min_points;
+    if (parent >= 0 && a.summary.PointsUsed() < needed && !chain.carried[parent]) {
+      // Nothing (or too little) to see it by: it keeps its angle to its parent.
       chain.carried[l] = true;
       a.start = WithParentMotion(l, previous);
       a.summary.usable = false;

@@ -228,8 +228,10 @@ class Tracker {
   int last_good_frame_ = 0, last_good_step_ = 1;
   std::vector<Eigen::Matrix<double, 6, 6>> covariance_;  // per link, of its last estimate
   std::vector<Illumination> illumination_;  // per link: this frame against its points' reference
-  std::vector<double> typical_residual_;  // per link: running mean over good frames; NaN: none yet
-  int lost_frames_ = 0;                   // consecutive lost frames before this one
+  // Per link: the running mean of its residual over good frames (Initialise seeds it).
+  std::vector<double> typical_residual_;
+  int lost_frames_ = 0;        // consecutive lost frames before this one
+  std::vector<bool> carried_;  // per link: carried on the last frame not lost
   std::vector<ObservationPoint> points_;
   std::vector<int> given_points_;  // per link: how many points it was last given
   ModelTexture texture_;

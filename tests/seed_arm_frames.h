@@ -1,6 +1,6 @@
 // What the tracker tests share: seed_arm's scenario, its grey frames as
-// mimic-synth writes them (rendered once), its true pose and init data, and
-// the distance of an estimate's joints from the truth.
+// mimic-synth writes them (rendered once), its true pose and init data, the
+// distance of an estimate's joints from the truth, and pose equality.
 #pragma once
 
 #include <gtest/gtest.h>
@@ -71,6 +71,18 @@ inline double MaxJointError(const FrameEstimate& e, const std::vector<JointPosit
     worst = std::max(worst, (e.joints[j].position_in_cam - truth[j].position_in_cam).norm());
   }
   return worst;
+}
+
+// Exactly the same pose, link by link.
+inline bool SamePose(const ModelPose& a, const ModelPose& b) {
+  if (a.cam_from_link.size() != b.cam_from_link.size()) return false;
+  for (size_t l = 0; l < a.cam_from_link.size(); ++l) {
+    if (a.cam_from_link[l].rotation != b.cam_from_link[l].rotation ||
+        a.cam_from_link[l].translation != b.cam_from_link[l].translation) {
+      return false;
+    }
+  }
+  return true;
 }
 
 }  // namespace mimic

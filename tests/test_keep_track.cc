@@ -46,17 +46,6 @@ bool FinitePose(const FrameEstimate& e) {
   return finite;
 }
 
-bool SamePose(const ModelPose& a, const ModelPose& b) {
-  if (a.cam_from_link.size() != b.cam_from_link.size()) return false;
-  for (size_t l = 0; l < a.cam_from_link.size(); ++l) {
-    if (a.cam_from_link[l].rotation != b.cam_from_link[l].rotation ||
-        a.cam_from_link[l].translation != b.cam_from_link[l].translation) {
-      return false;
-    }
-  }
-  return true;
-}
-
 bool StartsWith(const std::string& s, const std::string& start) { return s.rfind(start, 0) == 0; }
 
 bool EndsWith(const std::string& s, const std::string& end) {

@@ -515,17 +515,6 @@ void ExpectReasonInWords(const FrameEstimate& e) {
   }
 }
 
-bool SamePose(const ModelPose& a, const ModelPose& b) {
-  if (a.cam_from_link.size() != b.cam_from_link.size()) return false;
-  for (size_t l = 0; l < a.cam_from_link.size(); ++l) {
-    if (a.cam_from_link[l].rotation != b.cam_from_link[l].rotation ||
-        a.cam_from_link[l].translation != b.cam_from_link[l].translation) {
-      return false;
-    }
-  }
-  return true;
-}
-
 // A live camera drops frames: the prediction keeps each link's speed over
 // the gap, so the estimate after a gap of three starts nearer and converges
 // sooner than when the gap is not known (the frame numbered as the next).

@@ -30,19 +30,22 @@ struct TrackerOptions {
   // Coarse to fine, the depth chosen per frame from the predicted motion:
   // pyramid_levels when it is small (1 = full resolution only), one level
   // more for every doubling of the predicted image motion beyond
-  // level_basin_px, at most max_pyramid_levels. A frame whose estimate
-  // fails is retried at max_pyramid_levels.
+  // level_basin_px, at most max_pyramid_levels. A link whose estimate
+  // fails is retried at the other depths (retry_residual_rms).
   int pyramid_levels = 2;
   int max_pyramid_levels = 4;
   double level_basin_px = 16;  // predicted motion, pixels, that pyramid_levels bridges
-  // A link's estimate has failed, and is retried from other starts (the
-  // prediction at full depth, no motion, its parent's motion), when it is
+  // A link's estimate has failed, and is retried (the prediction at the
+  // other depths; no motion and its parent's motion at full depth), when it is
   // not usable, rests on fewer than min_points points or its RMS frame
-  // difference is above this (grey levels). The best by residual is kept.
+  // difference is above this (grey levels) or the loss bar below. The best
+  // by residual is kept.
   double retry_residual_rms = 15;
-  double smoothing_sigma = 0.7;   // Gaussian blur of every frame, pixels (0 = none)
-  bool predict_motion = true;     // start each frame from the last frame's motion
-  int min_points = 20;            // per link; fewer and the frame is lost
+  double smoothing_sigma = 0.7;  // Gaussian blur of every frame, pixels (0 = none)
+  bool predict_motion = true;    // start each frame from the last frame's motion
+  // Per link. Fewer: the frame is lost (the root) or partial (a child, which
+  // then needs twice as many to be estimated again).
+  int min_points = 20;
   double lost_residual_rms = 30;  // grey levels; a larger RMS frame difference is lost
   // ... and so is one above this multiple of the link's typical residual (a
   // running mean over its good frames): what fits well depends on texture,

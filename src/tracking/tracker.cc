@@ -575,12 +575,13 @@ void Tracker::Check(const std::vector<EstimateSummary>& summaries, const std::ve
   for (size_t l = 0; l < model_.links.size(); ++l) {
     const EstimateSummary& s = summaries[l];
     const std::string& name = model_.links[l].name;
-    const std::string few = name + ": " + std::to_string(s.PointsUsed()) + " observation points";
+    // Built only when said: Check runs on every frame.
+    auto few = [&] { return name + ": " + std::to_string(s.PointsUsed()) + " observation points"; };
     if (carried[l]) {
-      if (partial.empty()) partial = few;
+      if (partial.empty()) partial = few();
       continue;
     }
-    if (TooFewPoints(s)) return lost(LostReason::kTooFewPoints, few);
+    if (TooFewPoints(s)) return lost(LostReason::kTooFewPoints, few());
     if (!s.usable) return lost(LostReason::kNotUsable, name + ": " + s.message);
     if (s.residual_rms > options_.lost_residual_rms) {
       return lost(LostReason::kHighResidual, name + ": residual " + FormatNumber(s.residual_rms));

@@ -115,7 +115,7 @@ TEST(KeepTrack, AGainStepOfTwentyPercentIsAbsorbed) {
     EXPECT_EQ(with[k].status, TrackStatus::kOk);
     worst = std::max(worst, MaxJointError(with[k], truth[k]));
   }
-  // 0.82 mm measured over frames 1-15 (0.57 mm after the step).
+  // 0.97 mm measured over frames 1-15.
   EXPECT_LT(worst, 2e-3);
   RecordProperty("max_joint_error_mm", Mm(worst));
 
@@ -366,8 +366,60 @@ TEST(KeepTrack, AChildWithNoVisiblePointsIsPartialAndItsParentIsTracked) {
   RecordProperty("lost_frames", lost);
   RecordProperty("max_upper_arm_joint_error_mm", Mm(worst_parent));
   // Not asserted: the wrist is where the forearm's last estimate put it
-  // (7.6 mm off, measured).
+  // (5.0 mm off, measured).
   RecordProperty("max_joint_error_mm", Mm(worst_joint));
+}
+
+// ---- 5. Shading as a link turns -------------------------------------------------
+
+// The same arm lit from the camera (Lambert, ambient 0.3, as the benchmark's
+// real_fx_shading): as the forearm rolls, each of its points faces the
+// light at another angle and its intensity changes by up to a third,
+// smoothly over the surface, which a gain and a bias for the whole link
+// cannot take up.
+constexpr int kShadedFrames = 24;  // 96 degrees of roll, before the forearm turns away
+
+Scenario ShadedRollingForearm() {
+  Scenario s = RollingForearmOnAMovingArm();
+  s.render.lambert_shading = true;
+  s.render.ambient = 0.3;
+  s.frames = kShadedFrames + 1;
+  return s;
+}
+
+// Frames ok and the largest joint error over frames 1..kShadedFrames.
+std::pair<int, double> TrackShaded(const TrackerOptions& options) {
+  const Scenario s = ShadedRollingForearm();
+  const std::vector<std::vector<JointPosition>> truth = ScenarioJointTrack(s);
+  const Renderer renderer(s.camera, s.render);
+  Tracker tracker(s.model, s.camera, options);
+  tracker.Initialise(ToGrey(RenderScenarioFrame(s, renderer, 0)), TrueInit(s), 0);
+  int ok = 0;
+  double worst = 0;
+  for (int k = 1; k < s.frames; ++k) {
+    const FrameEstimate e =
+        tracker.Track(ToGrey(RenderScenarioFrame(s, renderer, k)), k, k / s.fps);
+    ok += e.status == TrackStatus::kOk;
+    if (e.status == TrackStatus::kOk) worst = std::max(worst, MaxJointError(e, truth[k]));
+  }
+  return {ok, worst};
+}
+
+TEST(KeepTrack, ShadingOfATurningLinkIsAbsorbed) {
+  const auto [ok, worst] = TrackShaded(TrackerOptions{});
+  EXPECT_EQ(ok, kShadedFrames);
+  EXPECT_LT(worst, 3e-3);  // 1.85 mm measured
+  RecordProperty("ok_frames", ok);
+  RecordProperty("max_joint_error_mm", Mm(worst));
+
+  TrackerOptions gain_and_bias_only;
+  gain_and_bias_only.estimator.estimate_shading = false;
+  const auto [ok_without, worst_without] = TrackShaded(gain_and_bias_only);
+  // Measured: 4 of 24 frames ok, the rest lost (the forearm's residual
+  // more than twice its typical).
+  EXPECT_LT(ok_without, kShadedFrames / 2);
+  RecordProperty("without_shading_ok_frames", ok_without);
+  RecordProperty("without_shading_max_joint_error_mm", Mm(worst_without));
 }
 
 }  // namespace

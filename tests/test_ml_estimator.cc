@@ -432,6 +432,72 @@ TEST(MlEstimatorDerivativeTest, SummaryMatchesAutoDiffOfTheResidualAtTheSolution
   }
 }
 
+// The same with the illumination estimated: gain, bias and a light that the
+// prior keeps away from zero (it starts there), so that the shading's
+// derivatives through the rotation, the translation and the light are in
+// the covariance too. The light enters it with its prior's information.
+TEST(MlEstimatorDerivativeTest, SummaryWithIlluminationMatchesAutoDiffAtTheSolution) {
+  const Scene& s = TheScene();
+  const ImagePyramid pyramid = s.Pyramid(s.frame_b);
+  const std::vector<PointObservation> points = s.Observations(kUpperArm);
+  EstimatorOptions options = s.options.estimator;
+  options.light_change_sigma = 0.02;  // a light the data (unshaded) would take to zero stays
+  LinkMotion m;
+  Illumination illumination;
+  illumination.gain = 1.05;
+  illumination.bias = 2;
+  illumination.light = Eigen::Vector3d(0.3, -0.2, 0.4);
+  const Eigen::Vector3d start_light = illumination.light;
+  const EstimateSummary summary = EstimateLinkMotion(
+      pyramid, points, s.Shoulder(), /*estimate_translation=*/true, options, &m, 0, &illumination);
+  ASSERT_TRUE(summary.usable) << summary.message;
+  ASSERT_GT(illumination.light.norm(), 0.05);  // the shading terms are not zero
+
+  const Camera& camera = pyramid.camera(0);
+  const ImageGrid grid(pyramid.image(0).ptr<float>(), 0, pyramid.image(0).rows, 0,
+                       pyramid.image(0).cols);
+  const ImageInterpolator interpolator(grid);
+  const Eigen::Matrix3d rotation = RotationFromVector(m.rotation);
+  constexpr int kAll = 11;  // rotation, translation, gain and bias, light
+  Eigen::Matrix<double, kAll, kAll> information = Eigen::Matrix<double, kAll, kAll>::Zero();
+  double sum2 = 0;
+  int used = 0;
+  const double gain_bias[2] = {illumination.gain, illumination.bias};
+  for (const PointObservation& p : points) {
+    const Eigen::Vector3d moved = ApplyLinkMotion(m.rotation, m.translation, s.Shoulder(), p.point);
+    if (!camera.Contains(camera.Project(moved), 2.0)) continue;
+    const double sigma =
+        std::sqrt(IntensityErrorVariance(p.source->gradient[0], ProjectionJacobian(camera, moved),
+                                         rotation * p.position_covariance * rotation.transpose(),
+                                         rotation * p.normal, options.error_model));
+    const ceres::AutoDiffCostFunction<PhotometricIntensityResidual, 1, 3, 3, 2, 3> cost(
+        new PhotometricIntensityResidual(interpolator, camera, p.point, p.normal, s.Shoulder(),
+                                         p.source->intensity[0], p.source->reference_lighting,
+                                         sigma));
+    const double* parameters[4] = {m.rotation.data(), m.translation.data(), gain_bias,
+                                   illumination.light.data()};
+    double residual, jw[3], jt[3], jg[2], jl[3];
+    double* jacobians[4] = {jw, jt, jg, jl};
+    ASSERT_TRUE(cost.Evaluate(parameters, &residual, jacobians));
+    Eigen::Matrix<double, 1, kAll> row;
+    row << jw[0], jw[1], jw[2], jt[0], jt[1], jt[2], jg[0], jg[1], jl[0], jl[1], jl[2];
+    information += row.transpose() * row;
+    sum2 += residual * sigma * residual * sigma;
+    ++used;
+  }
+  const double prior = 1 / (options.light_prior_sigma * options.light_prior_sigma) +
+                       1 / (options.light_change_sigma * options.light_change_sigma);
+  information.bottomRightCorner<3, 3>() += prior * Eigen::Matrix3d::Identity();
+  EXPECT_EQ(summary.points_in_image, used);
+  EXPECT_NEAR(summary.residual_rms, std::sqrt(sum2 / used), 1e-9 * summary.residual_rms);
+  const Eigen::Matrix<double, 6, 6> covariance = information.inverse().topLeftCorner<6, 6>();
+  EXPECT_LT((summary.covariance - covariance).norm(), 1e-8 * covariance.norm())
+      << summary.covariance << "\n\n"
+      << covariance;
+  RecordProperty("light", std::to_string(illumination.light.norm()));
+  RecordProperty("start_light", std::to_string(start_light.norm()));
+}
+
 TEST(MlEstimatorDerivativeTest, ProjectionJacobianMatchesNumericDifferences) {
   const Camera camera = LoadCamera(kData + "/cameras/opencv_left_intrinsics.yml");
   ASSERT_TRUE(camera.HasDistortion());

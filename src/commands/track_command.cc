@@ -121,7 +121,20 @@ int RunTrackCommand(int argc, char** argv, const CameraHooks& given_hooks) {
   bool no_illumination = false;
   app.add_flag("--no-illumination", no_illumination,
                "assume constant brightness (the seed's likelihood) instead of estimating each "
-               "link's gain and bias");
+               "link's gain, bias and shading");
+  bool no_shading = false;
+  app.add_flag("--no-shading", no_shading,
+               "estimate gain and bias only, not the shading of surfaces that turn");
+  app.add_option("--light-prior", t.estimator.light_prior_sigma,
+                 "how much shading to allow where the data do not demand it: the prior's sigma "
+                 "of each light component, in ambients (default 0.5)")
+      ->type_name("S")
+      ->check(commands::NumberIn(0, 1e6, /*min_open=*/true));
+  app.add_option("--light-change", t.estimator.light_change_sigma,
+                 "how fast the light may change: the prior's sigma of each component from one "
+                 "frame to the next, in ambients (default 0.3)")
+      ->type_name("S")
+      ->check(commands::NumberIn(0, 1e6, /*min_open=*/true));
   app.add_option("--huber", t.estimator.huber_threshold,
                  "robust loss: Huber's beyond this many sigmas (default 0 = off, the Gaussian "
                  "likelihood)")
@@ -165,6 +178,7 @@ int RunTrackCommand(int argc, char** argv, const CameraHooks& given_hooks) {
   if (list_cameras) return ListCamerasCommand(hooks);
   t.predict_motion = !no_prediction;
   t.estimator.estimate_illumination = !no_illumination;
+  t.estimator.estimate_shading = !no_shading;
   // --levels 5 alone asks for at least 5: the deepest follows.
   if (levels->count() && !max_levels->count()) {
     t.max_pyramid_levels = std::max(t.max_pyramid_levels, t.pyramid_levels);

@@ -27,6 +27,10 @@ bool ObservationOptions::IsValid(std::string* why) const {
   return problem.empty();
 }
 
+Eigen::Vector3d LightingBasis(const Eigen::Vector3d& point, const Eigen::Vector3d& normal) {
+  return {normal.x(), normal.y(), -normal.dot(point.normalized())};
+}
+
 bool IsVisibleAt(const VisibilityView& view, int u, int v, int link, const Eigen::Vector3d& point,
                  const Eigen::Vector3d& normal, const VisibilityTest& test) {
   if (view.link_id.at<int>(v, u) != link) return false;
@@ -58,6 +62,30 @@ bool IsVisible(const VisibilityView& view, const Camera& camera, int link,
   if (u < edge || v < edge || u >= camera.width - edge || v >= camera.height - edge) return false;
   return IsVisibleAt(view, u, v, link, point, normal, test);
 }
+
+namespace {
+
+// The mesh's vertex normals interpolated at POINT (barycentric in the
+// triangle TRI), as a renderer shades a smooth surface: a facet's normal is
+// off by up to half the angle between facets, which the shading of a turning
+// link (Illumination's light) would see. FACE when the interpolation is degenerate.
+Eigen::Vector3d SmoothNormal(const TriangleMesh& mesh, const Eigen::Vector3i& tri,
+                             const Eigen::Vector3d& point, const Eigen::Vector3d& face) {
+  const Eigen::Vector3d& a = mesh.vertices[tri[0]];
+  const Eigen::Vector3d e1 = mesh.vertices[tri[1]] - a, e2 = mesh.vertices[tri[2]] - a;
+  const Eigen::Vector3d d = point - a;
+  const double d11 = e1.dot(e1), d12 = e1.dot(e2), d22 = e2.dot(e2);
+  const double det = d11 * d22 - d12 * d12;
+  if (!(det > 0)) return face;
+  const double b1 = (d22 * e1.dot(d) - d12 * e2.dot(d)) / det;
+  const double b2 = (d11 * e2.dot(d) - d12 * e1.dot(d)) / det;
+  const Eigen::Vector3d n =
+      (1 - b1 - b2) * mesh.normals[tri[0]] + b1 * mesh.normals[tri[1]] + b2 * mesh.normals[tri[2]];
+  if (!(n.norm() > 1e-9) || n.dot(face) <= 0) return face;
+  return n.normalized();
+}
+
+}  // namespace
 
 std::vector<ObservationPoint> SelectObservationPoints(const Model& model, const ModelPose& pose,
                                                       const ImagePyramid& first,
@@ -118,6 +146,7 @@ std::vector<ObservationPoint> SelectObservationPoints(const Model& model, const 
       if (kept >= options.max_points_per_link) break;
       const Eigen::Vector3d in_cam =
           camera.Unproject(Eigen::Vector2d(c.x, c.y), view.depth.at<float>(c.y, c.x));
+      Eigen::Vector3d p_link;  // the point in link coordinates
       const int t = triangle_id.at<int>(c.y, c.x);
       if (t < 0) continue;
       const Eigen::Vector3i& tri = mesh.triangles[t];
@@ -125,13 +154,16 @@ std::vector<ObservationPoint> SelectObservationPoints(const Model& model, const 
                                    .cross(mesh.vertices[tri[2]] - mesh.vertices[tri[0]]);
       if (normal.norm() < 1e-15) continue;
       normal.normalize();
+      p_link = link_from_cam * in_cam;
+      if (mesh.HasNormals()) normal = SmoothNormal(mesh, tri, p_link, normal);
       const Eigen::Vector3d normal_in_cam = pose.cam_from_link[l].rotation * normal;
       if (!IsVisibleAt(view, c.x, c.y, int(l), in_cam, normal_in_cam, visible)) continue;
 
       ObservationPoint p;
       p.link = static_cast<int>(l);
-      p.point_in_link = link_from_cam * in_cam;
+      p.point_in_link = p_link;
       p.normal_in_link = normal;
+      p.reference_lighting = LightingBasis(in_cam, normal_in_cam);
       for (int level = 0; level < first.levels(); ++level) {
         const Eigen::Vector2d px = first.camera(level).Project(in_cam);
         p.intensity.push_back(SampleBilinear(first.image(level), px));

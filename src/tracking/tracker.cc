@@ -219,11 +219,7 @@ FrameEstimate Tracker::Track(const cv::Mat& grey, int frame, double timestamp) {
     illumination_ = chain.illumination;
     carried_ = chain.carried;
     KeepTypicalResidual(summaries, chain.carried);
-    std::vector<int> refreshable = chain.visible;  // a carried link's pose is a guess
-    for (size_t l = 0; l < chain.carried.size(); ++l) {
-      if (chain.carried[l]) refreshable[l] = given_points_[l];
-    }
-    RefreshPoints(grey, refreshable, summaries, &e);
+    RefreshPoints(grey, chain.visible, chain.carried, summaries, &e);
   }
   Record(frame, timestamp, previous, summaries, &e);
   KeepForPrediction(e);
@@ -279,10 +275,12 @@ Tracker::Chain Tracker::EstimateChain(const ImagePyramid& pyramid, const ModelPo
 // selected on the surface seen now, with this frame's intensities and
 // gradients as their reference; the link's old points are retired.
 void Tracker::RefreshPoints(const cv::Mat& grey, const std::vector<int>& visible,
+                            const std::vector<bool>& carried,
                             const std::vector<EstimateSummary>& summaries, FrameEstimate* e) {
   std::vector<bool> refresh(model_.links.size(), false);
   bool any = false;
   for (size_t l = 0; l < model_.links.size(); ++l) {
+    if (carried[l]) continue;  // its pose is a guess
     refresh[l] = visible[l] < options_.refresh_fraction * given_points_[l] &&
                  summaries[l].residual_rms < options_.refresh_max_residual;
     any = any || refresh[l];
@@ -307,7 +305,9 @@ void Tracker::RefreshPoints(const cv::Mat& grey, const std::vector<int>& visible
   for (size_t l = 0; l < model_.links.size(); ++l) {
     if (!refresh[l]) continue;
     given_points_[l] = count[l];
-    illumination_[l] = Illumination{};  // the new points' reference is this frame
+    // The new points' reference is this frame: no change yet, and the
+    // light is estimated again from how the link turns from here.
+    illumination_[l] = Illumination{};
   }
   points_ = std::move(kept);
 }

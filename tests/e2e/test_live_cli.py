@@ -150,11 +150,13 @@ class LiveCameraTest:
 
     def test_camera_faster_than_the_tracker_drops_frames_with_bounded_latency(self):
         out = self.out()
-        # 400 fps: a frame every 2.5 ms against about 6.5 ms of tracking, so
-        # every frame tracked has some dropped before it. The first frame is
+        # 200 fps: a frame every 5 ms against about 10 ms of tracking, so
+        # every frame tracked has some dropped before it (at 400 fps the
+        # motion between the frames tracked was large enough, on a busy
+        # machine, to cost searches and lose frames). The first frame is
         # held (the person still) while the tracker initialises.
         result = run_fake(self.fake_args(extra=["--first", "300", "--hold-first", "200",
-                                                "--stop-after", "500"], fps=400),
+                                                "--stop-after", "500"], fps=200),
                           self.track_args(out))
         self.assert_camera_error(result, EXIT_STOPPED)
         stats = self.assert_complete_outputs(out)

@@ -49,8 +49,13 @@ struct EstimatorOptions {
   double update_tolerance = 1e-7;  // stop re-weighting below this change (rad, m)
   double huber_threshold = 0;      // in sigmas; 0 = the pure Gaussian ML estimate
   // Estimate an Illumination with the motion (EstimateLinkMotion's
-  // ILLUMINATION); false keeps gain 1 and bias 0, the seed's likelihood.
+  // ILLUMINATION); false keeps gain 1, bias 0 and no shading, the seed's
+  // likelihood.
   bool estimate_illumination = true;
+  // ... its shading too (Illumination::light); false keeps light 0.
+  bool estimate_shading = true;
+  double light_prior_sigma = 0.5;   // of each component of the light, in ambients
+  double light_change_sigma = 0.3;  // ... of its change from one frame to the next
   // False, with the offending option named in *WHY (error_model's as
   // "error_model.NAME"), when a value is out of range.
   bool IsValid(std::string* why = nullptr) const;
@@ -65,12 +70,29 @@ struct PointObservation {
 };
 
 // The brightness change of a link between its points' reference and this
-// frame, I_k = gain * I_i + bias: a camera's auto exposure, a light that
-// dims, shading as the link turns. Estimated with the motion, so the
-// frame difference becomes FD_i = I_k(pi(P')) - gain * I_i - bias.
+// frame. A camera's auto exposure or a light that dims scale and shift every
+// intensity (gain, bias); shading changes each point's intensity with the
+// direction its surface faces as the link turns. Shading is that of a matte
+// surface under an ambient light, a distant light and a light at the camera
+// (first-order spherical-harmonic lighting plus a headlight):
+//   intensity = albedo x (1 + light . s),  s = (n_x, n_y, n . v),
+// n the outward normal and v the unit vector from the point to the camera,
+// both in camera coordinates (LightingBasis, observation_points.h): `light`
+// is the distant light's direction across the image and, along the view,
+// the camera light's and the distant light's together (over a link the two
+// are nearly the same function, so one component holds both), in ambients.
+// A point whose reference had basis s_0 has now, at basis s,
+//   I_k = gain * I_i * (1 + light . s) / (1 + light . s_0) + bias.
+// Estimated with the motion, so FD_i = I_k(pi(P')) - that.
 struct Illumination {
   double gain = 1;  // kept within [0.5, 2]
   double bias = 0;  // grey levels
+  // Estimated afresh every frame (from the last frame's value), against
+  // the references: the light's effect grows with how far the link has
+  // turned since its points were taken, and so does what it is estimated
+  // from. A prior (EstimatorOptions::light_prior_sigma, light_change_sigma)
+  // holds it near no shading and near the last frame's light.
+  Eigen::Vector3d light = Eigen::Vector3d::Zero();
 };
 
 struct LinkMotion {

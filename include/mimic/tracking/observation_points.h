@@ -23,11 +23,19 @@ struct ObservationPoint {
   int link = 0;
   Eigen::Vector3d point_in_link = Eigen::Vector3d::Zero();
   Eigen::Vector3d normal_in_link = Eigen::Vector3d::Zero();  // outward, unit
+  // LightingBasis in the frame the reference was taken from: the shading the
+  // reference intensities carry (Illumination).
+  Eigen::Vector3d reference_lighting = Eigen::Vector3d::Zero();
   // Per pyramid level: the first frame's intensity at the point's projection
   // (I_i) and its gradient (g_i).
   std::vector<float> intensity;
   std::vector<Eigen::Vector2d> gradient;
 };
+
+// The basis Illumination's light acts on at a surface point with outward
+// unit NORMAL at POINT, camera coordinates: (n_x, n_y, n . v), with
+// v = -POINT / |POINT| the direction to the camera.
+Eigen::Vector3d LightingBasis(const Eigen::Vector3d& point, const Eigen::Vector3d& normal);
 
 struct ObservationOptions {
   double min_gradient = 5.0;       // |g| in grey levels per pixel at level 0

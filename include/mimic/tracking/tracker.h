@@ -214,6 +214,7 @@ class Tracker {
               const std::vector<EstimateSummary>& summaries, FrameEstimate* e) const;
   void KeepForPrediction(const FrameEstimate& record);
   void RefreshPoints(const cv::Mat& grey, const std::vector<int>& visible,
+                     const std::vector<bool>& carried,
                      const std::vector<EstimateSummary>& summaries, FrameEstimate* e);
 
   Model model_;

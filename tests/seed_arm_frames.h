@@ -1,6 +1,7 @@
 // What the tracker tests share: seed_arm's scenario, its grey frames as
 // mimic-synth writes them (rendered once), its true pose and init data, the
-// distance of an estimate's joints from the truth, and pose equality.
+// distance of an estimate's joints from the truth, pose equality, and a
+// whole scenario tracked.
 #pragma once
 
 #include <gtest/gtest.h>
@@ -9,6 +10,7 @@
 #include <map>
 #include <opencv2/imgproc.hpp>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "mimic/synthetic/synthetic.h"
@@ -83,6 +85,24 @@ inline bool SamePose(const ModelPose& a, const ModelPose& b) {
     }
   }
   return true;
+}
+
+// Scenario S rendered and tracked from its true init with OPTIONS: the
+// frames after the first that were ok, and the largest joint error over them all.
+inline std::pair<int, double> TrackScenario(const Scenario& s, const TrackerOptions& options) {
+  const std::vector<std::vector<JointPosition>> truth = ScenarioJointTrack(s);
+  const Renderer renderer(s.camera, s.render);
+  Tracker tracker(s.model, s.camera, options);
+  tracker.Initialise(ToGrey(RenderScenarioFrame(s, renderer, 0)), TrueInit(s), 0);
+  int ok = 0;
+  double worst = 0;
+  for (int k = 1; k < s.frames; ++k) {
+    const FrameEstimate e =
+        tracker.Track(ToGrey(RenderScenarioFrame(s, renderer, k)), k, k / s.fps);
+    ok += e.status == TrackStatus::kOk;
+    worst = std::max(worst, MaxJointError(e, truth[k]));
+  }
+  return {ok, worst};
 }
 
 }  // namespace mimic

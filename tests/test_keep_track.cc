@@ -387,26 +387,8 @@ Scenario ShadedRollingForearm() {
   return s;
 }
 
-// Frames ok and the largest joint error over frames 1..kShadedFrames.
-std::pair<int, double> TrackShaded(const TrackerOptions& options) {
-  const Scenario s = ShadedRollingForearm();
-  const std::vector<std::vector<JointPosition>> truth = ScenarioJointTrack(s);
-  const Renderer renderer(s.camera, s.render);
-  Tracker tracker(s.model, s.camera, options);
-  tracker.Initialise(ToGrey(RenderScenarioFrame(s, renderer, 0)), TrueInit(s), 0);
-  int ok = 0;
-  double worst = 0;
-  for (int k = 1; k < s.frames; ++k) {
-    const FrameEstimate e =
-        tracker.Track(ToGrey(RenderScenarioFrame(s, renderer, k)), k, k / s.fps);
-    ok += e.status == TrackStatus::kOk;
-    if (e.status == TrackStatus::kOk) worst = std::max(worst, MaxJointError(e, truth[k]));
-  }
-  return {ok, worst};
-}
-
 TEST(KeepTrack, ShadingOfATurningLinkIsAbsorbed) {
-  const auto [ok, worst] = TrackShaded(TrackerOptions{});
+  const auto [ok, worst] = TrackScenario(ShadedRollingForearm(), TrackerOptions{});
   EXPECT_EQ(ok, kShadedFrames);
   EXPECT_LT(worst, 3e-3);  // 1.85 mm measured
   RecordProperty("ok_frames", ok);
@@ -414,12 +396,13 @@ TEST(KeepTrack, ShadingOfATurningLinkIsAbsorbed) {
 
   TrackerOptions gain_and_bias_only;
   gain_and_bias_only.estimator.estimate_shading = false;
-  const auto [ok_without, worst_without] = TrackShaded(gain_and_bias_only);
+  const auto [ok_without, worst_without] =
+      TrackScenario(ShadedRollingForearm(), gain_and_bias_only);
   // Measured: 4 of 24 frames ok, the rest lost (the forearm's residual
   // more than twice its typical).
   EXPECT_LT(ok_without, kShadedFrames / 2);
   RecordProperty("without_shading_ok_frames", ok_without);
-  RecordProperty("without_shading_max_joint_error_mm", Mm(worst_without));
+  RecordProperty("without_shading_max_joint_error_mm", Mm(worst_without));  // lost ones too
 }
 
 }  // namespace

@@ -445,26 +445,8 @@ Scenario RollingForearm() {
   return s;
 }
 
-// Frames tracked (every one ok) and the largest joint error, with these options.
-std::pair<int, double> TrackRollingForearm(const TrackerOptions& options) {
-  const Scenario s = RollingForearm();
-  const std::vector<std::vector<JointPosition>> truth = ScenarioJointTrack(s);
-  const Renderer renderer(s.camera, s.render);
-  Tracker tracker(s.model, s.camera, options);
-  tracker.Initialise(ToGrey(RenderScenarioFrame(s, renderer, 0)), TrueInit(s), 0);
-  int ok = 0;
-  double worst = 0;
-  for (int k = 1; k < s.frames; ++k) {
-    const FrameEstimate e =
-        tracker.Track(ToGrey(RenderScenarioFrame(s, renderer, k)), k, k / s.fps);
-    if (e.status == TrackStatus::kOk) ++ok;
-    worst = std::max(worst, MaxJointError(e, truth[k]));
-  }
-  return {ok, worst};
-}
-
 TEST(Tracker, PointsFollowALinkThatTurnsHalfAboutItsAxis) {
-  const auto [ok, worst] = TrackRollingForearm(TrackerOptions{});
+  const auto [ok, worst] = TrackScenario(RollingForearm(), TrackerOptions{});
   EXPECT_EQ(ok, 90);
   // 3.2 mm measured: the refreshed references carry the pose's error.
   EXPECT_LT(worst, 6e-3);
@@ -472,7 +454,7 @@ TEST(Tracker, PointsFollowALinkThatTurnsHalfAboutItsAxis) {
   // Without the refresh the first frame's points turn away and the track is lost.
   TrackerOptions first_points_only;
   first_points_only.refresh_fraction = 0;
-  const auto [ok_without, worst_without] = TrackRollingForearm(first_points_only);
+  const auto [ok_without, worst_without] = TrackScenario(RollingForearm(), first_points_only);
   EXPECT_LT(ok_without, 90);
   RecordProperty("without_refresh_ok_frames", std::to_string(ok_without));
   RecordProperty("without_refresh_max_joint_error_mm", std::to_string(worst_without * 1e3));

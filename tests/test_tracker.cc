@@ -650,6 +650,20 @@ TEST(Tracker, InitialiseRefusesAFirstFrameWithoutTexture) {
   EXPECT_NE(message.find("'upper_arm' has 0 observation points"), std::string::npos) << message;
 }
 
+// What consumers act on (the command sender goes by the name): ok and
+// recovered, by enum and by name alike, and nothing that is not a status.
+TEST(TrackStatus, GoodByEnumAndByName) {
+  for (const TrackStatus status : {TrackStatus::kOk, TrackStatus::kLost, TrackStatus::kSkipped,
+                                   TrackStatus::kRecovered, TrackStatus::kPartial}) {
+    const bool good = status == TrackStatus::kOk || status == TrackStatus::kRecovered;
+    EXPECT_EQ(TrackStatusIsGood(status), good) << TrackStatusName(status);
+    EXPECT_EQ(TrackStatusNameIsGood(TrackStatusName(status)), good) << TrackStatusName(status);
+  }
+  EXPECT_FALSE(TrackStatusNameIsGood(""));
+  EXPECT_FALSE(TrackStatusNameIsGood("OK"));
+  EXPECT_FALSE(TrackStatusNameIsGood("?"));
+}
+
 TEST(TrackerOptions, OutOfRangeOptionsAreNamed) {
   struct Case {
     void (*spoil)(TrackerOptions*);

@@ -92,9 +92,12 @@ MOTION = _schema("motion.csv", key="link")
 # nan where no capture time was known.
 STATS = _schema("stats.csv", key=None, text=("status", "message"),
                 unknown=("capture_time", "latency_ms"))
-# ok: tracked; lost: the tracker reports having lost the target; skipped:
-# deliberately not processed (so joints.csv may have no row for it).
+# ok: tracked; recovered: tracked again after a loss; partial: a child link
+# rides on its parent; lost: the tracker reports having lost the target;
+# skipped: deliberately not processed (so joints.csv may have no row for it).
 STATUSES = ("ok", "recovered", "partial", "lost", "skipped")
+# The poses to act on, as the tracker's TrackStatusIsGood says.
+GOOD_STATUSES = ("ok", "recovered")
 SCHEMAS = {s.name: s for s in (JOINTS, POSES, MOTION, STATS)}
 
 

@@ -37,7 +37,7 @@ GOOD_MM = 20.0  # a joint within this is on track
 MISSED_MM = 50.0  # reported ok while a joint is this far off: a missed loss
 CALM_PX = 10.0  # the wrist moving less than this per frame: a track should come back
 RECOVERY_FRAMES = 15  # ... within this many frames of the motion calming down
-GOOD_STATUSES = ("ok", "recovered")  # poses the tracker says to act on
+GOOD_STATUSES = csv_files.GOOD_STATUSES
 SOURCE_DIR = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 

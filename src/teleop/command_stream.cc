@@ -17,6 +17,7 @@
 #include <set>
 
 #include "mimic/core/error.h"
+#include "mimic/tracking/tracker.h"
 
 namespace mimic {
 namespace {
@@ -418,7 +419,7 @@ RobotCommand CommandSender::Send(uint64_t sequence, double capture_time, const s
   command.status = status;
 
   std::string why;
-  if (status != "ok" && status != "recovered") {  // TrackStatusIsGood's
+  if (!TrackStatusNameIsGood(status)) {
     why = "status " + status;
   } else {
     for (const auto& [name, angle] : posture) {

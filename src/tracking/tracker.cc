@@ -89,6 +89,14 @@ const char* TrackStatusName(TrackStatus status) {
   return "?";
 }
 
+bool TrackStatusNameIsGood(const std::string& name) {
+  for (const TrackStatus status : {TrackStatus::kOk, TrackStatus::kLost, TrackStatus::kSkipped,
+                                   TrackStatus::kRecovered, TrackStatus::kPartial}) {
+    if (name == TrackStatusName(status)) return TrackStatusIsGood(status);
+  }
+  return false;
+}
+
 VisibilityTest TrackingVisibility(const TrackerOptions& options) {
   VisibilityTest test;
   test.silhouette_margin = options.points.silhouette_margin;

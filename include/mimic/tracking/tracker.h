@@ -84,6 +84,9 @@ const char* TrackStatusName(TrackStatus status);  // "ok", "lost", "skipped", ..
 inline bool TrackStatusIsGood(TrackStatus status) {
   return status == TrackStatus::kOk || status == TrackStatus::kRecovered;
 }
+// The same of a status by name (stats.csv's, a command's); false for a name
+// that is no status.
+bool TrackStatusNameIsGood(const std::string& name);
 
 // Why a frame was lost. The first link (in tree order) with a reason gives
 // it, then the first joint; a pose that is not finite overrides them all.

@@ -146,7 +146,6 @@ std::vector<ObservationPoint> SelectObservationPoints(const Model& model, const 
       if (kept >= options.max_points_per_link) break;
       const Eigen::Vector3d in_cam =
           camera.Unproject(Eigen::Vector2d(c.x, c.y), view.depth.at<float>(c.y, c.x));
-      Eigen::Vector3d p_link;  // the point in link coordinates
       const int t = triangle_id.at<int>(c.y, c.x);
       if (t < 0) continue;
       const Eigen::Vector3i& tri = mesh.triangles[t];
@@ -154,14 +153,14 @@ std::vector<ObservationPoint> SelectObservationPoints(const Model& model, const 
                                    .cross(mesh.vertices[tri[2]] - mesh.vertices[tri[0]]);
       if (normal.norm() < 1e-15) continue;
       normal.normalize();
-      p_link = link_from_cam * in_cam;
-      if (mesh.HasNormals()) normal = SmoothNormal(mesh, tri, p_link, normal);
+      const Eigen::Vector3d in_link = link_from_cam * in_cam;
+      if (mesh.HasNormals()) normal = SmoothNormal(mesh, tri, in_link, normal);
       const Eigen::Vector3d normal_in_cam = pose.cam_from_link[l].rotation * normal;
       if (!IsVisibleAt(view, c.x, c.y, int(l), in_cam, normal_in_cam, visible)) continue;
 
       ObservationPoint p;
       p.link = static_cast<int>(l);
-      p.point_in_link = p_link;
+      p.point_in_link = in_link;
       p.normal_in_link = normal;
       p.reference_lighting = LightingBasis(in_cam, normal_in_cam);
       for (int level = 0; level < first.levels(); ++level) {

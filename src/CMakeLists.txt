@@ -5,7 +5,8 @@
 #
 #   core         geometry, camera, errors, checks, bundled data, timing
 #   model        meshes, the articulated model, rendering          (assimp)
-#   tracking     the seed's method: initialise, points, estimator, tracker (Ceres)
+#   tracking     the seed's method: initialise, points, estimator, tracker (Ceres;
+#                OpenCV features2d, calib3d: keypoints to re-acquire a lost track)
 #   io           frame sources, V4L2 camera, live source, writers (libv4l2)
 #   calibration  camera calibration from chessboard views     (OpenCV calib3d)
 #   synthetic    rendered sequences with ground truth
@@ -54,9 +55,10 @@ mimic_module(model
 
 mimic_module(tracking
   SOURCES tracking/image_pyramid.cc tracking/initialize.cc tracking/observation_points.cc
-          tracking/joint_uncertainty.cc tracking/ml_estimator.cc tracking/tracker.cc
+          tracking/joint_uncertainty.cc tracking/keypoint_map.cc tracking/ml_estimator.cc
+          tracking/tracker.cc
   PUBLIC mimic_core mimic_model
-  PRIVATE Ceres::ceres opencv_imgproc)
+  PRIVATE Ceres::ceres opencv_imgproc opencv_features2d opencv_calib3d)
 
 if(MIMIC_WITH_V4L2)
   set(mimic_v4l2_device io/system_v4l2_device.cc)

@@ -125,6 +125,10 @@ int RunTrackCommand(int argc, char** argv, const CameraHooks& given_hooks) {
   bool no_shading = false;
   app.add_flag("--no-shading", no_shading,
                "estimate gain and bias only, not the shading of surfaces that turn");
+  bool no_relocalise = false;
+  app.add_flag("--no-relocalise", no_relocalise,
+               "while lost, search only around the last good pose, not for each link's "
+               "keypoints anywhere in the frame");
   app.add_option("--light-prior", t.estimator.light_prior_sigma,
                  "how much shading to allow where the data do not demand it: the prior's sigma "
                  "of each light component, in ambients (default 0.5)")
@@ -175,6 +179,7 @@ int RunTrackCommand(int argc, char** argv, const CameraHooks& given_hooks) {
   app.add_flag("-q,--quiet", o.quiet, "no progress line");
   int exit_code = 0;
   if (!line.Parse(argc, argv, &exit_code)) return exit_code;
+  t.relocalise = !no_relocalise;
   if (list_cameras) return ListCamerasCommand(hooks);
   t.predict_motion = !no_prediction;
   t.estimator.estimate_illumination = !no_illumination;

@@ -23,6 +23,12 @@ constexpr int kSearchIterations = 8;
 constexpr int kSearchPoints = 400;
 constexpr double kFirstTypicalResidual = 3;  // sigma_n; see Initialise
 
+const TrackerOptions& Valid(const TrackerOptions& options) {
+  std::string why;
+  if (!options.IsValid(&why)) throw Error("tracker options: " + why);
+  return options;
+}
+
 bool SameRigid(const Rigid3d& x, const Rigid3d& y) {
   return (x.rotation - y.rotation).cwiseAbs().maxCoeff() < 1e-12 &&
          (x.translation - y.translation).cwiseAbs().maxCoeff() < 1e-12;
@@ -70,6 +76,10 @@ bool TrackerOptions::IsValid(std::string* why) const {
   } else if (!(refresh_max_residual > 0)) {
     problem = "refresh_max_residual must be a positive number of grey levels, got " +
               FormatNumber(refresh_max_residual);
+  } else if (!keypoints.IsValid(&problem)) {
+    problem = "keypoints." + problem;
+  } else if (keyframe_interval < 1) {
+    problem = "keyframe_interval must be at least 1, got " + std::to_string(keyframe_interval);
   } else if (!(visibility_depth_tolerance > 0)) {
     problem = "visibility_depth_tolerance must be a positive number of metres, got " +
               FormatNumber(visibility_depth_tolerance);
@@ -132,10 +142,11 @@ std::vector<PointObservation> VisibleObservations(const std::vector<ObservationP
 }
 
 Tracker::Tracker(const Model& model, const Camera& camera, const TrackerOptions& options)
-    : model_(model), camera_(camera), options_(options), renderer_(camera, kVisibilityRendering) {
-  std::string why;
-  if (!options.IsValid(&why)) throw Error("tracker options: " + why);
-}
+    : model_(model),
+      camera_(camera),
+      options_(Valid(options)),
+      renderer_(camera, kVisibilityRendering),
+      keypoints_(camera, options.keypoints) {}
 
 // ---- Steps 1-3: the first frame ---------------------------------------------
 
@@ -157,6 +168,8 @@ FrameEstimate Tracker::Initialise(const cv::Mat& grey, const InitData& init, dou
     }
   }
   given_points_ = count;
+  given_rotation_.clear();
+  for (const Rigid3d& p : pose_.cam_from_link) given_rotation_.push_back(p.rotation);
   texture_ = ProjectTexture(model_, camera_, pose_, grey);
   last_motion_.assign(model_.links.size(), LinkMotion{});
   covariance_.assign(model_.links.size(), Eigen::Matrix<double, 6, 6>::Zero());
@@ -175,6 +188,11 @@ FrameEstimate Tracker::Initialise(const cv::Mat& grey, const InitData& init, dou
   last_good_frame_ = frame;
   last_good_step_ = 1;
   FrameEstimate e;
+  keypoints_ = KeypointMap(camera_, options_.keypoints);
+  frames_since_keyframe_ = 0;
+  if (options_.relocalise) {
+    AddKeyframes(grey, std::vector<bool>(model_.links.size(), true), &e.ms_visibility);
+  }
   Record(frame, timestamp, pose_, {}, &e);
   e.motion.assign(model_.links.size(), LinkMotion{});  // exactly zero, as the contract says
   e.points = static_cast<int>(points_.size());
@@ -212,6 +230,27 @@ FrameEstimate Tracker::Track(const cv::Mat& grey, int frame, double timestamp) {
     Chain still = EstimateChain(pyramid, previous, previous, &e);
     if (still.status != TrackStatus::kLost) chain = std::move(still);
   }
+  // Lost for more than this frame: wherever the keypoints find the arm,
+  // then where it was, each link turned as it was when its points were
+  // given (all of them face the camera there; a pose the track drifted
+  // into can show none).
+  if (chain.status == TrackStatus::kLost && lost_frames_ > 0) {
+    std::vector<ModelPose> starts;
+    if (options_.relocalise) {
+      if (std::optional<ModelPose> found = Relocalise(grey, previous, &e.ms_solve)) {
+        starts.push_back(*found);
+        starts.push_back(AsPointsWereGiven(*found, /*children_only=*/true));
+      }
+    }
+    starts.push_back(AsPointsWereGiven(previous, /*children_only=*/false));
+    for (const ModelPose& start : starts) {
+      Chain there = EstimateChain(pyramid, start, start, &e);
+      if (there.status != TrackStatus::kLost && PlausibleDistance(there.pose, previous)) {
+        chain = std::move(there);
+        break;
+      }
+    }
+  }
   e.status = chain.status;
   e.lost_reason = chain.lost_reason;
   e.message = chain.message;
@@ -227,7 +266,9 @@ FrameEstimate Tracker::Track(const cv::Mat& grey, int frame, double timestamp) {
     illumination_ = chain.illumination;
     carried_ = chain.carried;
     KeepTypicalResidual(summaries, chain.carried);
-    RefreshPoints(grey, chain.visible, chain.carried, summaries, &e);
+    std::vector<bool> refreshed(model_.links.size(), false);
+    RefreshPoints(grey, chain.visible, chain.carried, summaries, &e, &refreshed);
+    if (options_.relocalise) KeepKeyframes(grey, chain.carried, summaries, refreshed, &e);
   }
   Record(frame, timestamp, previous, summaries, &e);
   KeepForPrediction(e);
@@ -240,6 +281,7 @@ FrameEstimate Tracker::Track(const cv::Mat& grey, int frame, double timestamp) {
 // on return: the chain holds what would become of it.
 Tracker::Chain Tracker::EstimateChain(const ImagePyramid& pyramid, const ModelPose& previous,
                                       const ModelPose& predicted, FrameEstimate* e) {
+  const ModelPose held = pose_;  // PREVIOUS may be a search's start, not the pose
   const std::vector<Eigen::Matrix<double, 6, 6>> covariance = covariance_;
   const std::vector<Illumination> illumination = illumination_;
   const int levels = LevelsFor(previous, predicted);
@@ -273,7 +315,7 @@ Tracker::Chain Tracker::EstimateChain(const ImagePyramid& pyramid, const ModelPo
   chain.pose = pose_;
   chain.covariance = covariance_;
   chain.illumination = illumination_;
-  pose_ = previous;
+  pose_ = held;
   covariance_ = covariance;
   illumination_ = illumination;
   return chain;
@@ -284,7 +326,8 @@ Tracker::Chain Tracker::EstimateChain(const ImagePyramid& pyramid, const ModelPo
 // gradients as their reference; the link's old points are retired.
 void Tracker::RefreshPoints(const cv::Mat& grey, const std::vector<int>& visible,
                             const std::vector<bool>& carried,
-                            const std::vector<EstimateSummary>& summaries, FrameEstimate* e) {
+                            const std::vector<EstimateSummary>& summaries, FrameEstimate* e,
+                            std::vector<bool>* refreshed) {
   std::vector<bool> refresh(model_.links.size(), false);
   bool any = false;
   for (size_t l = 0; l < model_.links.size(); ++l) {
@@ -313,11 +356,92 @@ void Tracker::RefreshPoints(const cv::Mat& grey, const std::vector<int>& visible
   for (size_t l = 0; l < model_.links.size(); ++l) {
     if (!refresh[l]) continue;
     given_points_[l] = count[l];
+    given_rotation_[l] = pose_.cam_from_link[l].rotation;
     // The new points' reference is this frame: no change yet, and the
     // light is estimated again from how the link turns from here.
     illumination_[l] = Illumination{};
   }
   points_ = std::move(kept);
+  if (refreshed) *refreshed = refresh;
+}
+
+ModelPose Tracker::AsPointsWereGiven(const ModelPose& previous, bool children_only) const {
+  ModelPose turned = previous;
+  for (size_t l = 0; l < model_.links.size(); ++l) {
+    Rigid3d& p = turned.cam_from_link[l];
+    const int parent = model_.links[l].parent;
+    if (parent < 0 && children_only) continue;
+    p.rotation = given_rotation_[l];
+    if (parent >= 0) {
+      p.translation = turned.cam_from_link[size_t(parent)] * model_.links[l].joint_in_parent;
+    }
+  }
+  return turned;
+}
+
+// A re-acquired root within kMaxDistanceRatio of its last good distance from
+// the camera: a link seen small fits about as well at twice the distance,
+// and a person does not go there while the track is lost.
+bool Tracker::PlausibleDistance(const ModelPose& found, const ModelPose& last_good) const {
+  constexpr double kMaxDistanceRatio = 1.5;
+  for (size_t l = 0; l < model_.links.size(); ++l) {
+    if (model_.links[l].parent >= 0) continue;
+    const double ratio =
+        found.cam_from_link[l].translation.norm() / last_good.cam_from_link[l].translation.norm();
+    if (!(ratio <= kMaxDistanceRatio && ratio >= 1 / kMaxDistanceRatio)) return false;
+  }
+  return true;
+}
+
+// Keyframes of the links marked in ADD, at the current pose.
+void Tracker::AddKeyframes(const cv::Mat& grey, const std::vector<bool>& add, double* timer_ms) {
+  const ScopedTimer timer(timer_ms);
+  VisibilityView here;
+  renderer_.RenderDepth(model_, pose_, &here.depth, &here.link_id);
+  keypoints_.AddKeyframe(grey, pose_, here, add);
+}
+
+// A keyframe of every link that got new points (it shows another side now)
+// and, every keyframe_interval good frames, of every link; only of links
+// that fit as well as refreshed points must.
+void Tracker::KeepKeyframes(const cv::Mat& grey, const std::vector<bool>& carried,
+                            const std::vector<EstimateSummary>& summaries,
+                            const std::vector<bool>& refreshed, FrameEstimate* e) {
+  const bool due = ++frames_since_keyframe_ >= options_.keyframe_interval;
+  std::vector<bool> add(model_.links.size(), false);
+  bool any = false;
+  for (size_t l = 0; l < model_.links.size(); ++l) {
+    add[l] = (due || refreshed[l]) && !carried[l] && summaries[l].usable &&
+             summaries[l].residual_rms < options_.refresh_max_residual;
+    any = any || add[l];
+  }
+  if (due) frames_since_keyframe_ = 0;
+  if (any) AddKeyframes(grey, add, &e->ms_visibility);
+}
+
+std::optional<ModelPose> Tracker::Relocalise(const cv::Mat& grey, const ModelPose& previous,
+                                             double* timer_ms) const {
+  const ScopedTimer timer(timer_ms);
+  const std::vector<std::optional<LocatedLink>> located = keypoints_.Locate(grey);
+  if (located.size() != model_.links.size()) return std::nullopt;
+  ModelPose found = previous;
+  for (size_t l = 0; l < model_.links.size(); ++l) {
+    Rigid3d& p = found.cam_from_link[l];
+    const int parent = model_.links[l].parent;
+    if (parent < 0) {
+      if (!located[l]) return std::nullopt;
+      p = located[l]->cam_from_link;
+      continue;
+    }
+    const Rigid3d& on = found.cam_from_link[size_t(parent)];
+    p.rotation = located[l]
+                     ? located[l]->cam_from_link.rotation
+                     : Eigen::Matrix3d(on.rotation *
+                                       previous.cam_from_link[size_t(parent)].rotation.transpose() *
+                                       previous.cam_from_link[l].rotation);
+    p.translation = on * model_.links[l].joint_in_parent;
+  }
+  return found;
 }
 
 // The frame as the estimator compares it: smoothed, at every level, without
@@ -586,6 +710,10 @@ void Tracker::Check(const std::vector<EstimateSummary>& summaries, const std::ve
     // Built only when said: Check runs on every frame.
     auto few = [&] { return name + ": " + std::to_string(s.PointsUsed()) + " observation points"; };
     if (carried[l]) {
+      // Re-acquiring, every link must be seen: a link riding on its
+      // parent checks nothing, and a root that fits alone can sit at
+      // twice the distance, as small as the whole arm.
+      if (lost_frames_ > 0) return lost(LostReason::kTooFewPoints, few());
       if (partial.empty()) partial = few();
       continue;
     }
@@ -644,10 +772,13 @@ void Tracker::Record(int frame, double timestamp, const ModelPose& previous,
 
 // The next frame's prediction repeats this one's motion, unless it was lost.
 void Tracker::KeepForPrediction(const FrameEstimate& record) {
+  // A recovered frame's motion is from the last good pose, frames ago and
+  // possibly far: not a speed.
+  const bool no_speed = record.status == TrackStatus::kLost ||
+                        record.status == TrackStatus::kSkipped ||
+                        record.status == TrackStatus::kRecovered;
   for (size_t l = 0; l < model_.links.size(); ++l) {
-    last_motion_[l] = record.status == TrackStatus::kLost || record.status == TrackStatus::kSkipped
-                          ? LinkMotion{}
-                          : record.motion[l];
+    last_motion_[l] = no_speed ? LinkMotion{} : record.motion[l];
   }
   if (record.frame > last_frame_) last_step_ = record.frame - last_frame_;
   last_frame_ = record.frame;

@@ -34,7 +34,7 @@ SYSTEM_HEADERS = [
     (re.compile(r"^(sys/socket\.h|netinet/|arpa/|netdb\.h)"), {"teleop"}, "sockets"),
     (re.compile(r"^assimp/"), {"model", "synthetic"}, "assimp"),
     (re.compile(r"^opencv2/highgui"), {"ui", "commands"}, "OpenCV highgui"),
-    (re.compile(r"^opencv2/calib3d"), {"calibration"}, "OpenCV calib3d"),
+    (re.compile(r"^opencv2/calib3d"), {"calibration", "tracking"}, "OpenCV calib3d"),
     (re.compile(r"^CLI/"), {"commands"}, "CLI11"),
 ]
 INCLUDE = re.compile(r'^\s*#\s*include\s*([<"])([^>"]+)[>"]')

@@ -10,6 +10,7 @@
 #include <Eigen/Core>
 #include <cmath>
 #include <opencv2/core.hpp>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -19,6 +20,7 @@
 #include "mimic/tracking/image_pyramid.h"
 #include "mimic/tracking/initialize.h"
 #include "mimic/tracking/joint_uncertainty.h"
+#include "mimic/tracking/keypoint_map.h"
 #include "mimic/tracking/ml_estimator.h"
 #include "mimic/tracking/observation_points.h"
 
@@ -62,6 +64,13 @@ struct TrackerOptions {
   // difference below this (grey levels), so that a doubtful pose does not
   // become the new points' reference.
   double refresh_max_residual = 8;
+  // Re-acquisition anywhere in the frame: each link's keypoints are kept
+  // from the first frame and, every keyframe_interval good frames and when
+  // its points are refreshed, from frames where it fits as well as that;
+  // while lost, the links found by them are where the search starts.
+  bool relocalise = true;
+  KeypointMapOptions keypoints;
+  int keyframe_interval = 30;
   // False, with the offending option named in *WHY ("pyramid_levels must be
   // in [1, 6], got 0"; those of `points` and `estimator` as "points.NAME",
   // "estimator.NAME"), when a value is out of range.
@@ -71,7 +80,8 @@ struct TrackerOptions {
 // What a frame's pose is worth (stats.csv's status):
 //   ok         every link estimated and checked: a pose to act on;
 //   recovered  the same, on the first frame after a loss: the track was
-//              re-acquired by the search around the last good pose;
+//              re-acquired (around the last good pose, or where the
+//              links' keypoints are found);
 //   partial    the links that could be estimated are, but a child link had
 //              too few visible points (turned away, hidden) and rides on its
 //              parent, keeping its last angle to it: a best guess, not to act on;
@@ -216,9 +226,23 @@ class Tracker {
   void Record(int frame, double timestamp, const ModelPose& previous,
               const std::vector<EstimateSummary>& summaries, FrameEstimate* e) const;
   void KeepForPrediction(const FrameEstimate& record);
+  // The links marked in *REFRESHED (optional) got new points.
   void RefreshPoints(const cv::Mat& grey, const std::vector<int>& visible,
                      const std::vector<bool>& carried,
-                     const std::vector<EstimateSummary>& summaries, FrameEstimate* e);
+                     const std::vector<EstimateSummary>& summaries, FrameEstimate* e,
+                     std::vector<bool>* refreshed);
+  void AddKeyframes(const cv::Mat& grey, const std::vector<bool>& add, double* timer_ms);
+  void KeepKeyframes(const cv::Mat& grey, const std::vector<bool>& carried,
+                     const std::vector<EstimateSummary>& summaries,
+                     const std::vector<bool>& refreshed, FrameEstimate* e);
+  // The pose the keypoints put the chain at (a child not found keeps its
+  // angle to its parent in PREVIOUS); empty when the root is not found.
+  // PREVIOUS with every link (CHILDREN_ONLY: every child) turned as it was
+  // when its points were given, each child on its parent's joint.
+  ModelPose AsPointsWereGiven(const ModelPose& previous, bool children_only) const;
+  bool PlausibleDistance(const ModelPose& found, const ModelPose& last_good) const;
+  std::optional<ModelPose> Relocalise(const cv::Mat& grey, const ModelPose& previous,
+                                      double* timer_ms) const;
 
   Model model_;
   Camera camera_;
@@ -240,8 +264,11 @@ class Tracker {
   int lost_frames_ = 0;        // consecutive lost frames before this one
   std::vector<bool> carried_;  // per link: carried on the last frame not lost
   std::vector<ObservationPoint> points_;
-  std::vector<int> given_points_;  // per link: how many points it was last given
+  std::vector<int> given_points_;                // per link: how many points it was last given
+  std::vector<Eigen::Matrix3d> given_rotation_;  // ... and its rotation then
   ModelTexture texture_;
+  KeypointMap keypoints_;
+  int frames_since_keyframe_ = 0;
   VisibilityView view_;  // reused, so that frames do not fault in new pages
 };
 

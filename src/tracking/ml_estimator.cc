@@ -305,7 +305,11 @@ int Solve(ceres::CostFunction* cost, double huber, LinkMotion* motion, bool with
   options.max_num_iterations = max_iterations;
   options.num_threads = 1;
   options.logging_type = ceres::SILENT;
-  options.function_tolerance = 1e-10;
+  // Ceres' default: a relative decrease of the cost below 1e-6 ends the
+  // solve. 1e-10 took a third more iterations for no measurable accuracy
+  // (seed_arm's errors within 0.001 mm, the short real-motion clips' within
+  // 0.1 mm; README, Speed).
+  options.function_tolerance = 1e-6;
   options.parameter_tolerance = 1e-10;
   options.gradient_tolerance = 1e-14;
   ceres::Solver::Summary summary;

@@ -20,7 +20,11 @@
 namespace mimic {
 
 struct KeypointMapOptions {
-  int frame_features = 20000;  // ORB keypoints detected in a whole frame
+  // ORB keypoints detected in a whole frame, at most. Many: ORB keeps the
+  // strongest, and a textured background takes the first thousands (with
+  // 5,000, 13 of seed_arm's 238 upper-arm keypoints were matched in their own
+  // frame; with 20,000, all 238).
+  int frame_features = 20000;
   // Per link: the first frame's keyframe is kept for good (its texture is
   // the model's), the newest of the others replace the oldest.
   int keyframes_per_link = 8;

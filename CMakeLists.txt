@@ -20,7 +20,8 @@ if(MIMIC_ENABLE_SANITIZERS AND MIMIC_ENABLE_TSAN)
 endif()
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
-find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs videoio calib3d highgui)
+find_package(OpenCV 4.5.3 REQUIRED COMPONENTS core imgproc imgcodecs videoio calib3d features2d
+             highgui)  # 4.5.3: SQPnP
 find_package(Ceres REQUIRED)
 find_package(assimp REQUIRED)
 # The commands' command lines (Debian's libcli11-dev, header-only).

@@ -423,7 +423,7 @@ TEST(KeepTrack, TheArmElsewhereAfterAGapIsFoundByItsKeypoints) {
   EXPECT_EQ(e[kJumpAt].status, TrackStatus::kLost) << Describe(e[kJumpAt]);
   // Measured: the upper arm is found by its keypoints from the second lost
   // frame on, the forearm (turned and foreshortened) not; the whole arm is
-  // recovered after 15 lost frames, within 1 mm.
+  // recovered after 15 lost frames, then within 1.4 mm.
   int k = kJumpAt;
   while (k < kJumpAt + 20 && e[k].status == TrackStatus::kLost) ++k;
   ASSERT_EQ(e[k].status, TrackStatus::kRecovered) << Describe(e[k]);

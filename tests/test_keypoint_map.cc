@@ -74,12 +74,15 @@ TEST(KeypointMap, FindsTheUpperArmFarFromWhereItWas) {
   RecordProperty("distance_mm", std::to_string((at.translation - truth.translation).norm() * 1e3));
 }
 
-// A frame with nothing in it finds nothing, and a map without keyframes
-// finds nothing anywhere.
+// A frame of texture that is not the arm's (noise: thousands of keypoints,
+// some matches by chance, none that agree on a pose) finds nothing, and a
+// map without keyframes finds nothing anywhere.
 TEST(KeypointMap, FindsNothingWhereTheArmIsNot) {
   const KeypointMap map = FirstFrameMap();
-  cv::Mat empty(SeedFrame(0).size(), CV_8UC1, cv::Scalar(128));
-  for (const std::optional<LocatedLink>& link : map.Locate(empty)) EXPECT_FALSE(link.has_value());
+  cv::Mat noise(SeedFrame(0).size(), CV_8UC1);
+  cv::RNG(7).fill(noise, cv::RNG::UNIFORM, 0, 256);
+  cv::GaussianBlur(noise, noise, cv::Size(0, 0), 1.0);  // corners ORB keeps
+  for (const std::optional<LocatedLink>& link : map.Locate(noise)) EXPECT_FALSE(link.has_value());
   const KeypointMap blank(SeedArm().camera, KeypointMapOptions{});
   EXPECT_TRUE(blank.Locate(SeedFrame(0)).empty());
   EXPECT_EQ(blank.Size(0), 0);
@@ -99,7 +102,7 @@ TEST(KeypointMap, BadOptionsAreNamed) {
   TrackerOptions t;
   t.keypoints.keyframes_per_link = 0;
   EXPECT_FALSE(t.IsValid(&why));
-  EXPECT_EQ(why, "keypoints.keyframes_per_link must be at least 1, got 0");
+  EXPECT_EQ(why, "keypoints.keyframes_per_link must be at least 2, got 0");
 }
 
 }  // namespace

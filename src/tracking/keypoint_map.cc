@@ -13,8 +13,8 @@ bool KeypointMapOptions::IsValid(std::string* why) const {
   std::string problem;
   if (!(frame_features >= 10)) {
     problem = "frame_features must be at least 10, got " + std::to_string(frame_features);
-  } else if (!(keyframes_per_link >= 1)) {
-    problem = "keyframes_per_link must be at least 1, got " + std::to_string(keyframes_per_link);
+  } else if (!(keyframes_per_link >= 2)) {  // the first one, kept, and one that follows
+    problem = "keyframes_per_link must be at least 2, got " + std::to_string(keyframes_per_link);
   } else if (!(outline_margin_px >= 0)) {
     problem = "outline_margin_px must be >= 0, got " + std::to_string(outline_margin_px);
   } else if (!(match_ratio > 0 && match_ratio <= 1)) {
@@ -44,7 +44,9 @@ void KeypointMap::Detect(const cv::Mat& grey, const cv::Mat& mask,
 
 void KeypointMap::AddKeyframe(const cv::Mat& grey, const ModelPose& pose,
                               const VisibilityView& view, const std::vector<bool>& add) {
-  MIMIC_CHECK(grey.type() == CV_8UC1 && view.link_id.size() == grey.size());
+  MIMIC_CHECK(grey.type() == CV_8UC1 && view.link_id.type() == CV_32S &&
+              view.link_id.size() == grey.size() && view.depth.type() == CV_32F &&
+              view.depth.size() == grey.size());
   const size_t links = pose.cam_from_link.size();
   MIMIC_CHECK(add.size() == links);
   if (links_.size() != links) links_.resize(links);
@@ -79,7 +81,7 @@ void KeypointMap::AddKeyframe(const cv::Mat& grey, const ModelPose& pose,
     if (!add[l] || fresh[l].in_link.empty()) continue;
     std::vector<Keyframe>& held = links_[l];
     if (static_cast<int>(held.size()) >= options_.keyframes_per_link) {
-      held.erase(held.begin() + (held.size() > 1 ? 1 : 0));  // the oldest after the first
+      held.erase(held.begin() + 1);  // the oldest after the first
     }
     held.push_back(std::move(fresh[l]));
   }

@@ -268,7 +268,11 @@ FrameEstimate Tracker::Track(const cv::Mat& grey, int frame, double timestamp) {
     KeepTypicalResidual(summaries, chain.carried);
     std::vector<bool> refreshed(model_.links.size(), false);
     RefreshPoints(grey, chain.visible, chain.carried, summaries, &e, &refreshed);
-    if (options_.relocalise) KeepKeyframes(grey, chain.carried, summaries, refreshed, &e);
+    // Not from a recovered frame: its depth is the least sure of all, and
+    // keyframes keep their 3-D points for good.
+    if (options_.relocalise && e.status != TrackStatus::kRecovered) {
+      KeepKeyframes(grey, chain.carried, summaries, refreshed, &e);
+    }
   }
   Record(frame, timestamp, previous, summaries, &e);
   KeepForPrediction(e);

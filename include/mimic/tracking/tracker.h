@@ -84,9 +84,10 @@ struct TrackerOptions {
 //              links' keypoints are found);
 //   partial    the links that could be estimated are, but a child link had
 //              too few visible points (turned away, hidden) and rides on its
-//              parent, keeping its last angle to it: a best guess, not to act on;
+//              parent, keeping its last angle to it: a best guess, not to act on
+//              (never while lost: re-acquiring needs every link);
 //   lost       the estimate failed; the pose is the last trusted one, and the
-//              next frames search around it;
+//              next frames search around it and for the links' keypoints;
 //   skipped    the frame could not be compared (unreadable, wrong size).
 // Consumers act on ok and recovered (TrackStatusIsGood) and hold otherwise.
 enum class TrackStatus { kOk, kLost, kSkipped, kRecovered, kPartial };
@@ -104,7 +105,8 @@ bool TrackStatusNameIsGood(const std::string& name);
 enum class LostReason {
   kNone,
   kTooFewPoints,  // "LINK: N observation points": fewer than min_points used (the root;
-                  // a child with too few is carried: kPartial, the same message)
+                  // a child with too few is carried: kPartial, the same message;
+                  // while lost a carried child is lost too)
   kNotUsable,     // "LINK: " + the estimator's message (EstimateSummary::usable)
   kHighResidual,  // "LINK: residual R": RMS frame difference above lost_residual_rms
                   // ("LINK: residual R, N x its typical T": above lost_residual_ratio)
@@ -235,12 +237,13 @@ class Tracker {
   void KeepKeyframes(const cv::Mat& grey, const std::vector<bool>& carried,
                      const std::vector<EstimateSummary>& summaries,
                      const std::vector<bool>& refreshed, FrameEstimate* e);
-  // The pose the keypoints put the chain at (a child not found keeps its
-  // angle to its parent in PREVIOUS); empty when the root is not found.
   // PREVIOUS with every link (CHILDREN_ONLY: every child) turned as it was
   // when its points were given, each child on its parent's joint.
   ModelPose AsPointsWereGiven(const ModelPose& previous, bool children_only) const;
+  // Whether FOUND's roots are about as far from the camera as in LAST_GOOD.
   bool PlausibleDistance(const ModelPose& found, const ModelPose& last_good) const;
+  // The pose the keypoints put the chain at (a child not found keeps its
+  // angle to its parent in PREVIOUS); empty when the root is not found.
   std::optional<ModelPose> Relocalise(const cv::Mat& grey, const ModelPose& previous,
                                       double* timer_ms) const;
 

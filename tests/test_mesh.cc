@@ -3,6 +3,7 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <array>
+#include <chrono>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -645,6 +646,34 @@ TEST(LoadMesh, GarbageFile) {
   const std::string path = TmpDir() + "/garbage.ply";
   WriteText(path, std::string("this is\nnot a mesh\n\x01\x02\x03", 22));
   ExpectLoadError(path, "assimp cannot read it (");
+}
+
+// Counts the file cannot hold are refused from the header, before assimp
+// allocates for them (it took 68 s and gigabytes on the first of these).
+TEST(LoadMesh, PlyCountsTheFileCannotHoldAreRefusedAtOnce) {
+  const std::string ascii = TmpDir() + "/billion_vertices.ply";
+  WriteText(ascii,
+            "ply\nformat ascii 1.0\nelement vertex 1000000000\nproperty float x\n"
+            "property float y\nproperty float z\nelement face 1\n"
+            "property list uchar int vertex_indices\nend_header\n0 0 0\n3 0 0 0\n");
+  const auto start = std::chrono::steady_clock::now();
+  ExpectLoadError(ascii, "declares 1000000000 vertex elements");
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(), 1.0);
+  // Binary: 12 bytes a vertex, 2 given.
+  const std::string binary = TmpDir() + "/binary_too_many.ply";
+  WriteText(binary,
+            "ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\n"
+            "property float y\nproperty float z\nend_header\n" +
+                std::string(24, '\0'));
+  ExpectLoadError(binary, "declares 3 vertex elements, which need at least 12 bytes each, but 24");
+  // A face list needs at least its count byte: 5 faces, 4 bytes left.
+  const std::string faces = TmpDir() + "/too_many_faces.ply";
+  WriteText(faces,
+            "ply\nformat binary_little_endian 1.0\nelement vertex 1\nproperty float x\n"
+            "property float y\nproperty float z\nelement face 5\n"
+            "property list uchar int vertex_indices\nend_header\n" +
+                std::string(16, '\0'));
+  ExpectLoadError(faces, "declares 5 face elements");
 }
 
 TEST(LoadMesh, NoTriangles) {

@@ -9,7 +9,10 @@
 #include <assimp/Importer.hpp>
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 #include <map>
+#include <sstream>
+#include <string>
 #include <system_error>
 #include <utility>
 
@@ -236,6 +239,78 @@ std::vector<double> Linspace(double from, double to, int intervals) {
   return values;
 }
 
+// A PLY header declares its element counts before any data, and assimp
+// allocates for them before it reads any: a 150-byte file that declares
+// 1,000,000,000 vertices took 68 s and gigabytes before assimp gave up.
+// Refused here, from the header alone, when the data the counts need
+// cannot fit in the file (each element at least its properties' bytes in
+// binary, a digit and a separator per property in ASCII; a list at least
+// its count). Anything else malformed is left to assimp.
+void CheckPlyCounts(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::string line;
+  if (!std::getline(in, line) || (line != "ply" && line != "ply\r")) return;
+  constexpr size_t kMaxHeaderLines = 10000;
+  bool ascii = true;
+  std::vector<std::pair<std::string, unsigned long long>> elements;  // name, count
+  std::vector<unsigned long long> min_bytes;                         // per element
+  auto type_bytes = [](const std::string& type) -> unsigned long long {
+    if (type == "char" || type == "uchar" || type == "int8" || type == "uint8") return 1;
+    if (type == "short" || type == "ushort" || type == "int16" || type == "uint16") return 2;
+    if (type == "double" || type == "float64") return 8;
+    return 4;  // int, uint, float and their sized names; an unknown type is assimp's to refuse
+  };
+  bool ended = false;
+  for (size_t n = 0; n < kMaxHeaderLines && std::getline(in, line); ++n) {
+    std::istringstream words(line);
+    std::string word;
+    words >> word;
+    if (word == "end_header") {
+      ended = true;
+      break;
+    }
+    if (word == "format") {
+      words >> word;
+      ascii = word == "ascii";
+    } else if (word == "element") {
+      std::string name, count;
+      words >> name >> count;
+      if (count.empty() || count.find_first_not_of("0123456789") != std::string::npos ||
+          count.size() > 19) {
+        return;  // assimp says what is wrong with it
+      }
+      elements.emplace_back(name, std::stoull(count));
+      min_bytes.push_back(0);
+    } else if (word == "property" && !elements.empty()) {
+      std::string type, count_type;
+      words >> type;
+      if (type == "list") {
+        words >> count_type;
+        min_bytes.back() += ascii ? 2 : type_bytes(count_type);
+      } else {
+        min_bytes.back() += ascii ? 2 : type_bytes(type);
+      }
+    }
+  }
+  if (!ended) return;
+  const std::streamoff header = in.tellg();
+  std::error_code error;
+  const auto size = std::filesystem::file_size(path, error);
+  if (error || header < 0) return;
+  const unsigned long long data = size - static_cast<unsigned long long>(header);
+  unsigned long long needed = 0;
+  for (size_t e = 0; e < elements.size(); ++e) {
+    const auto& [name, count] = elements[e];
+    const unsigned long long each = std::max(min_bytes[e], 1ULL);
+    if (count > data / each || needed + count * each > data) {
+      throw Error(path + ": its header declares " + std::to_string(count) + " " + name +
+                  " elements, which need at least " + std::to_string(each) + " bytes each, but " +
+                  std::to_string(data) + " bytes of data follow it");
+    }
+    needed += count * each;
+  }
+}
+
 }  // namespace
 
 double TriangleMesh::SurfaceArea() const {
@@ -276,6 +351,7 @@ TriangleMesh LoadMesh(const std::string& path) {
   std::error_code error;
   if (!std::filesystem::exists(path, error)) throw Error(path + ": no such file");
   if (!std::filesystem::is_regular_file(path, error)) throw Error(path + ": not a regular file");
+  CheckPlyCounts(path);
 
   Assimp::Importer importer;
   // No GenNormals: see GenerateNormals. No FindInvalidData either: it drops a

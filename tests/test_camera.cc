@@ -509,6 +509,8 @@ TEST(CameraErrorTest, MissingOrBadSize) {
   ExpectLoadError(path, "image_width");
   WriteFile(path, CalibrationText("640.5", kGoodMatrix, ""));
   ExpectLoadError(path, "image_width");
+  WriteFile(path, CalibrationText("200000", kGoodMatrix, ""));  // before anything is allocated
+  ExpectLoadError(path, "image_width: must be at most 16384 pixels, got 200000");
   WriteFile(path, "%YAML:1.0\n---\nimage_width: 640\n");
   ExpectLoadError(path, "image_height");
 }

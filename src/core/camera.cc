@@ -71,9 +71,18 @@ void ReadDistortion(const yaml::Node& node, Camera* camera) {
   camera->distortion_count = count;
 }
 
-int PositiveInt(const yaml::Node& node) {
+// An image side in pixels: positive, and no larger than any camera makes
+// (8K is 7680), so that a typing error does not allocate gigabytes for
+// every frame rendered or compared.
+constexpr int kMaxImageSide = 16384;
+
+int ImageSide(const yaml::Node& node) {
   const int value = node.Int();
   if (value <= 0) node.Fail("must be positive, got " + std::to_string(value));
+  if (value > kMaxImageSide) {
+    node.Fail("must be at most " + std::to_string(kMaxImageSide) + " pixels, got " +
+              std::to_string(value));
+  }
   return value;
 }
 
@@ -165,11 +174,11 @@ Camera LoadCamera(const std::string& path) {
   const yaml::Node resolution = root["cameraResolution"];
   if (!root["image_width"].Exists() && !root["image_height"].Exists() && resolution.Exists()) {
     if (resolution.Size() != 2) resolution.Fail("expected [width, height]");
-    camera.width = PositiveInt(resolution[0]);
-    camera.height = PositiveInt(resolution[1]);
+    camera.width = ImageSide(resolution[0]);
+    camera.height = ImageSide(resolution[1]);
   } else {
-    camera.width = PositiveInt(root["image_width"]);
-    camera.height = PositiveInt(root["image_height"]);
+    camera.width = ImageSide(root["image_width"]);
+    camera.height = ImageSide(root["image_height"]);
   }
 
   const yaml::Node k_node = either("camera_matrix", "cameraMatrix");

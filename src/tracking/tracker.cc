@@ -437,13 +437,8 @@ std::optional<ModelPose> Tracker::Relocalise(const cv::Mat& grey, const ModelPos
       p = located[l]->cam_from_link;
       continue;
     }
-    const Rigid3d& on = found.cam_from_link[size_t(parent)];
-    p.rotation = located[l]
-                     ? located[l]->cam_from_link.rotation
-                     : Eigen::Matrix3d(on.rotation *
-                                       previous.cam_from_link[size_t(parent)].rotation.transpose() *
-                                       previous.cam_from_link[l].rotation);
-    p.translation = on * model_.links[l].joint_in_parent;
+    p = WithParentMotion(int(l), found.cam_from_link[size_t(parent)], previous);
+    if (located[l]) p.rotation = located[l]->cam_from_link.rotation;
   }
   return found;
 }
@@ -596,12 +591,17 @@ double Tracker::ResidualRatio() const {
 
 // A child that rotates with its parent: its angle to the parent is kept.
 Rigid3d Tracker::WithParentMotion(int link, const ModelPose& previous) const {
-  const int parent = model_.links[link].parent;
-  Rigid3d start = StartOnParent(link, previous);
-  start.rotation = pose_.cam_from_link[parent].rotation *
-                   previous.cam_from_link[parent].rotation.transpose() *
-                   previous.cam_from_link[link].rotation;
-  return start;
+  return WithParentMotion(link, pose_.cam_from_link[size_t(model_.links[link].parent)], previous);
+}
+
+// ... its parent now at PARENT: the link on the parent's joint, at its angle
+// to the parent in PREVIOUS.
+Rigid3d Tracker::WithParentMotion(int link, const Rigid3d& parent,
+                                  const ModelPose& previous) const {
+  const Link& l = model_.links[link];
+  return {parent.rotation * previous.cam_from_link[size_t(l.parent)].rotation.transpose() *
+              previous.cam_from_link[link].rotation,
+          parent * l.joint_in_parent};
 }
 
 void Tracker::KeepTypicalResidual(const std::vector<EstimateSummary>& summaries,

@@ -215,6 +215,7 @@ class Tracker {
                    const Attempt* from = nullptr) const;
   bool Failed(int link, const EstimateSummary& summary) const;
   Rigid3d WithParentMotion(int link, const ModelPose& previous) const;
+  Rigid3d WithParentMotion(int link, const Rigid3d& parent, const ModelPose& previous) const;
   Attempt EstimateWithRetries(int link, const ImagePyramid& pyramid, const ModelPose& previous,
                               const ModelPose& predicted, int levels, FrameEstimate* e) const;
   Rigid3d Apply(int link, const Attempt& estimate);

@@ -32,9 +32,13 @@ if(MIMIC_FUZZ)
   endif()
   # Every target (the library, the apps): coverage for libFuzzer, AddressSanitizer
   # and UndefinedBehaviorSanitizer, each report fatal. tests/fuzz links -fsanitize=fuzzer.
-  add_compile_options(-g -fno-omit-frame-pointer -fsanitize=fuzzer-no-link,address,undefined
-                      -fno-sanitize-recover=undefined)
+  # -O1 -gline-tables-only, as OSS-Fuzz builds (after the build type's flags, so they win):
+  # line numbers in the reports, and a build about half as long as -O3 -g (CI builds it).
+  add_compile_options(-O1 -gline-tables-only -fno-omit-frame-pointer
+                      -fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
+  # The fuzzers do not reach the DDS code (fuzz_command parses the UDP stream's commands).
+  set(MIMIC_WITH_DDS OFF)
 endif()
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)

@@ -87,15 +87,18 @@ file(GLOB_RECURSE mimic_cxx_files CONFIGURE_DEPENDS
 add_test(NAME style.clang_format COMMAND ${MIMIC_CLANG_FORMAT} --dry-run --Werror ${mimic_cxx_files})
 set_tests_properties(style.clang_format PROPERTIES TIMEOUT 120 LABELS style)
 
-# The CSV writers on a full disk (a file-size limit): the file named, every file complete.
+# The writers on a full disk (a file-size limit): the file named, every file complete (the CSV
+# files, the YAML files, images, the overlay folder and video).
 add_executable(test_writers test_writers.cc)
-target_link_libraries(test_writers PRIVATE mimic::mimic mimic_warnings GTest::gtest_main)
+target_link_libraries(test_writers PRIVATE mimic::mimic mimic_warnings GTest::gtest_main opencv_imgcodecs
+  opencv_imgproc opencv_videoio)
 target_compile_definitions(test_writers PRIVATE ${MIMIC_TEST_DEFINITIONS})
 gtest_discover_tests(test_writers TEST_PREFIX "writer." DISCOVERY_TIMEOUT 60)
 
 # The soak tool (apps/soak_track.cc) on 2,000 frames of seed_arm (soak.short), and fault runs of
 # mimic-track (faults.cli): the camera vanishing and coming back, the command receiver gone, a full
-# disk. pytest suites as python/CMakeLists.txt runs the others (their files go to tmp/NAME here).
+# disk (for mimic-synth and mimic-robot too). pytest suites as python/CMakeLists.txt runs the
+# others (their files go to tmp/NAME here).
 function(mimic_add_e2e name file)
   add_test(NAME ${name}
     COMMAND ${MIMIC_PYTHON} -m pytest -c ${CMAKE_CURRENT_SOURCE_DIR}/pytest.ini
@@ -108,5 +111,6 @@ mimic_add_e2e(soak.short e2e/test_soak.py
 set_tests_properties(soak.short PROPERTIES LABELS "python;soak")
 mimic_add_e2e(faults.cli e2e/test_faults.py
   --mimic-track=$<TARGET_FILE:mimic-track> --fake-camera-track=$<TARGET_FILE:fake_camera_track>
+  --mimic-synth=$<TARGET_FILE:mimic-synth> --mimic-robot=$<TARGET_FILE:mimic-robot>
   --sequence=${CMAKE_BINARY_DIR}/sequences/seed_arm --data=${PROJECT_SOURCE_DIR}/data)
 set_tests_properties(faults.cli PROPERTIES LABELS "python;live;robot")

@@ -513,6 +513,14 @@ TEST(CameraErrorTest, MissingOrBadSize) {
   ExpectLoadError(path, "image_width: must be at most 16384 pixels, got 200000");
   WriteFile(path, "%YAML:1.0\n---\nimage_width: 640\n");
   ExpectLoadError(path, "image_height");
+  // Each side allowed, the area not: 268 megapixels (800 MB a colour frame).
+  WriteFile(path,
+            "%YAML:1.0\n---\nimage_width: 16384\nimage_height: 16384\n"
+            "camera_matrix: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n"
+            "   data: [ 500., 0., 320., 0., 500., 240., 0., 0., 1. ]\n");
+  ExpectLoadError(path, "image_width x image_height: 16384 x 16384 pixels, more than 134217728");
+  WriteFile(path, "%YAML:1.0\n---\ncameraResolution: [ 16384, 16384 ]\n");
+  ExpectLoadError(path, "cameraResolution: 16384 x 16384 pixels, more than 134217728 in all");
 }
 
 TEST(CameraErrorTest, WrongNumberOfDistortionCoefficients) {
@@ -597,6 +605,71 @@ TEST(CameraErrorTest, HugeMatricesAndLayoutsThatHangOpenCvAreRefused) {
     WriteFile(path, text);
     ExpectLoadError(path, fragment);
   }
+}
+
+// OpenCV's XML parser (and its JSON one) recurses once per nesting level:
+// 100,000 levels in 700 kB overflowed the stack. XML is read (opencv_interactive-
+// calibration writes it) after the same checks as YAML; JSON, which mimic never
+// writes nor documents, is refused; and the text OpenCV parses is the text checked.
+TEST(CameraErrorTest, XmlIsCheckedJsonRefusedAndTheCheckedTextIsParsed) {
+  const std::string path = TempPath("nested.xml");
+  const std::string head = "<?xml version=\"1.0\"?>\n<opencv_storage>\n";
+  std::string deep;
+  for (int i = 0; i < 100000; ++i) deep += "<a>";
+  WriteFile(path, head + "<image_width>640</image_width>\n" + deep + "\n</opencv_storage>\n");
+  ExpectLoadError(path, "line 4: XML elements nested deeper than 64");
+  // Quotes hide no element: each <b a="/>"> opens one (it would close itself if read
+  // without its quotes); so does any '<', here in a value.
+  std::string quoted;
+  for (int i = 0; i < 40; ++i) quoted += "<b a=\"/>\"><c/><d x='<'>";
+  WriteFile(path, head + quoted + "</opencv_storage>\n");
+  ExpectLoadError(path, "line 3: XML elements nested deeper than 64");
+  WriteFile(path, head + "<image_width>6" + '\0' + "40</image_width>\n</opencv_storage>\n");
+  ExpectLoadError(path, "line 3: a control character (0x00)");
+  WriteFile(path, head + "<image_width>640</image_width>\n<a>\n</opencv_storage>\n");
+  ExpectLoadError(path, "not valid XML (line 5: ");
+  // OpenCV dereferenced a null pointer when the text ended after an attribute's '='
+  // (fuzz_model: "<?xml v\t\t=\t\n"): a tag must end.
+  WriteFile(path, "<?xml v\t\t=\t\n");
+  ExpectLoadError(path, "line 1: a tag never closed by '>'");
+  WriteFile(path, head + "<image_width x=\n");
+  ExpectLoadError(path, "line 3: a tag never closed by '>'");
+  WriteFile(path, head + "<!-- \n");
+  ExpectLoadError(path, "line 3: a comment never closed");
+  // The XML that opencv_interactive-calibration writes still loads (above); a comment's
+  // content is no element.
+  std::string comments;
+  for (int i = 0; i < 100; ++i) comments += "<!-- <a> -->";
+  WriteFile(path, head + comments + "\n<cameraResolution>640 480</cameraResolution>\n" +
+                      "<cameraMatrix type_id=\"opencv-matrix\"><rows>3</rows>" +
+                      "<cols>3</cols><dt>d</dt><data>500. 0. 320. 0. 500. 240. 0. 0. 1.</data>" +
+                      "</cameraMatrix>\n</opencv_storage>\n");
+  EXPECT_EQ(LoadCamera(path).width, 640);
+
+  const std::string json = TempPath("camera.json");
+  WriteFile(json, "{\n  \"image_width\": " + std::string(100000, '[') + "\n}\n");
+  ExpectLoadError(json, "JSON is not read");
+  WriteFile(json, "\xEF\xBB\xBF{ \"image_width\": 640 }\n");  // after a BOM too
+  ExpectLoadError(json, "JSON is not read");
+
+  // A name ending in .gz made OpenCV decompress the file past the checks: now the bytes
+  // checked are the bytes parsed, so a compressed file is no YAML file.
+  const std::string gz = TempPath("camera.yaml.gz");
+  {
+    cv::FileStorage compressed(gz, cv::FileStorage::WRITE | cv::FileStorage::FORMAT_YAML);
+    compressed << "image_width" << 640;
+  }
+  ExpectLoadError(gz, "not an OpenCV YAML file");
+  SaveCamera(BaseCamera(), gz);  // and mimic writes it as text, whatever the name
+  EXPECT_EQ(LoadCamera(gz).width, BaseCamera().width);
+
+  const std::string yaml = TempPath("parse_error.yaml");
+  WriteFile(yaml, "%YAML:1.0\nimage_width: 640\nx: [1, 2\n");
+  ExpectLoadError(yaml, "not valid YAML (line 3: ");
+  WriteFile(yaml, "\n%YAML:1.0\nimage_width: 640\n");
+  ExpectLoadError(yaml, "not an OpenCV YAML file (its first line must be %YAML:1.0");
+  WriteFile(yaml, "");
+  ExpectLoadError(yaml, "empty file");
 }
 
 TEST(CameraErrorTest, SaveToUnwritablePlace) {

@@ -303,6 +303,67 @@ TEST(FrameSource, UndecodableFramesAreReportedAndSkipped) {
   EXPECT_EQ(source->Next(&frame, &error), FrameStatus::kEnd);
 }
 
+// Bytes big-endian / little-endian, for headers written by hand.
+std::string Big32(uint32_t v) { return {char(v >> 24), char(v >> 16), char(v >> 8), char(v)}; }
+std::string Little32(uint32_t v) { return {char(v), char(v >> 8), char(v >> 16), char(v >> 24)}; }
+std::string Little16(uint32_t v) { return {char(v), char(v >> 8)}; }
+
+// The decoder allocates a whole image from its header before reading a pixel (a 2.6 MB PNG
+// of 30000 x 30000 black pixels: 24 s and 5.4 GB): a frame's size is read from its header
+// first, and one no camera makes is an unreadable frame, named, never decoded.
+TEST(FrameSource, FramesLargerThanAnyCameraAreRefusedFromTheirHeaders) {
+  const fs::path dir = TestDir();
+  const std::string junk(64, '\x55');
+  const std::string png_header = std::string("\x89PNG\r\n\x1a\n", 8) + Big32(13) + "IHDR";
+  const std::pair<std::string, std::string> frames[] = {
+      {"000001.png", png_header + Big32(30000) + Big32(30000) + std::string("\x08\x02\0\0\0", 5)},
+      {"000002.png", png_header + Big32(12000) + Big32(12000) + std::string("\x08\x00\0\0\0", 5)},
+      {"000003.jpg", std::string("\xFF\xD8\xFF\xE0", 4) +
+                         std::string("\x00\x10JFIF\0\x01\x01\0\0\x01\0\x01\0\0", 16) +
+                         std::string("\xFF\xC0\x00\x11\x08", 5) +
+                         std::string("\x4E\x20\x4E\x20", 4) + junk},
+      {"000004.bmp", "BM" + Little32(0) + Little32(0) + Little32(54) + Little32(40) +
+                         Little32(20000) + Little32(static_cast<uint32_t>(-20000)) + junk},
+      {"000005.pgm", "P5\n# a comment\n20000 20000\n255\n" + junk},
+      {"000006.tif", std::string("II*\0", 4) + Little32(8) + Little16(2) + Little16(256) +
+                         Little16(4) + Little32(1) + Little32(20000) + Little16(257) + Little16(3) +
+                         Little32(1) + Little32(20000) + junk},
+  };
+  const std::string expected[] = {
+      "a PNG of 30000 x 30000 pixels, more than 16384 on a side",
+      "a PNG of 12000 x 12000 pixels, more than 134217728 in all",
+      "a JPEG of 20000 x 20000 pixels, more than 16384 on a side",
+      "a BMP of 20000 x 20000 pixels, more than 16384 on a side",
+      "a PNM of 20000 x 20000 pixels, more than 16384 on a side",
+      "a TIFF of 20000 x 20000 pixels, more than 16384 on a side",
+  };
+  WriteImage(dir / "000000.png", Grey(Level(0)));
+  for (const auto& [name, bytes] : frames) WriteFile(dir / name, bytes + junk);
+  WriteImage(dir / "000007.png", Grey(Level(7)));
+  const auto source = OpenFrameSource(dir.string(), 10);
+  Frame frame;
+  std::string error;
+  ASSERT_EQ(source->Next(&frame, &error), FrameStatus::kOk);
+  for (int k = 1; k <= 6; ++k) {
+    SCOPED_TRACE(frames[k - 1].first);
+    error.clear();
+    ASSERT_EQ(source->Next(&frame, &error), FrameStatus::kUnreadable);
+    EXPECT_EQ(error, (dir / frames[k - 1].first).string() + ": " + expected[k - 1]);
+  }
+  ASSERT_EQ(source->Next(&frame, &error), FrameStatus::kOk) << error;
+  EXPECT_EQ(frame.grey.at<uchar>(0, 0), Level(7));
+
+  // A video's frame size, from its stream before a frame is decoded.
+  const fs::path wide = TestDir() / "wide.avi";
+  {
+    cv::VideoWriter writer(wide.string(), cv::CAP_FFMPEG,
+                           cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), 10, cv::Size(16400, 16));
+    ASSERT_TRUE(writer.isOpened());
+    writer.write(cv::Mat(16, 16400, CV_8UC3, cv::Scalar::all(128)));
+  }
+  ExpectErrorNaming(wide.string(), "its frames are 16400 x 16 pixels, more than 16384 on a side");
+}
+
 TEST(FrameSource, WholeJpegsOfEveryShapeAreReadAndCutOnesAreNot) {
   const fs::path dir = TestDir();
   auto bytes = [](const std::vector<uchar>& v) { return std::string(v.begin(), v.end()); };

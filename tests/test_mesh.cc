@@ -687,16 +687,51 @@ TEST(LoadMesh, OffAndColladaCountsTheFileCannotHoldAreRefusedAtOnce) {
   const std::string headerless = TmpDir() + "/headerless.off";
   WriteText(headerless, "3 100000000 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n");
   ExpectLoadError(headerless, "100000000 faces");
+  // Assimp's two passes over the faces disagree on a face of 0 (or over 9) vertices,
+  // and the second wrote past what the first allocated (a SEGV, fuzz_mesh).
+  const std::string bad_face = TmpDir() + "/face_of_no_vertices.off";
+  WriteText(bad_face, "OFF\n3 3 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n0\n3 0 2 1\n");
+  ExpectLoadError(bad_face, "OFF face 1 has no vertices (assimp reads 1 to 9)");
+  WriteText(bad_face, "OFF\n3 2 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n12 0 1 2\n");
+  ExpectLoadError(bad_face, "OFF face 1 has more than 9 vertices");
+  WriteText(bad_face, "OFF\n3 2 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n");
+  ExpectLoadError(bad_face, "declares 2 faces, but only 1 face lines follow the vertices");
+  // Without its edge count, the first vertex's digits were read as one.
+  WriteText(bad_face, "3 1\n0.5 0.5 -0\n1 0 0\n0 1 0\n3 0 1 2\n");
+  ExpectLoadError(bad_face, "its OFF header's edge count is not a whole number");
   const std::string dae = TmpDir() + "/huge_array.dae";
   WriteText(dae,
             "<?xml version=\"1.0\"?>\n<COLLADA><library_geometries><geometry><mesh><source>"
             "<float_array id=\"p\" count = \" 0x7fffffff\">0 0 0</float_array>"
             "</source></mesh></geometry></library_geometries></COLLADA>\n");
   ExpectLoadError(dae, "declares count 2147483647");
+  // Assimp read a <p> index list holding anything but numbers and spaces for ever, a 0
+  // more each time (fuzz_mesh: one byte 0xA8 in ConcavePolygon.dae took 2.2 GB).
+  std::string polygon = ReadText(Model("Collada/ConcavePolygon.dae"));
+  const size_t list = polygon.find("<p>26 22 18");
+  ASSERT_NE(list, std::string::npos);
+  for (const char* bad : {"\xA8", "x", "&#32;", "<![CDATA[1]]>"}) {
+    SCOPED_TRACE(bad);
+    const std::string broken = TmpDir() + "/index_list.dae";
+    WriteText(broken, polygon.substr(0, list + 8) + bad + polygon.substr(list + 8));
+    ExpectLoadError(broken, "the index list <p> at byte " + std::to_string(list) + " holds ");
+  }
   // Assimp read past the end of a PLY header without end_header (a SEGV).
   const std::string no_end = TmpDir() + "/no_end_header.ply";
   WriteText(no_end, "ply\nformat binary_little_endian 1.0\nelement vertex 3\n");
   ExpectLoadError(no_end, "has no end_header line");
+  // Assimp's magic is any case of "ply" at the start, whatever follows it (fuzz_mesh).
+  WriteText(no_end, "PLY\xFF\xFF\xFFply\nformat binary_little_endian 1.0\nelement vertex 3\n");
+  ExpectLoadError(no_end, "has no end_header line");
+  WriteText(no_end, "pLy\nformat ascii 1.0\nelement vertex 3\n");
+  ExpectLoadError(no_end, "has no end_header line");
+  // A face of no vertices crashed assimp's SortByPType (a SIGBUS, fuzz_mesh).
+  const std::string empty_face = TmpDir() + "/empty_face.ply";
+  WriteText(empty_face,
+            "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+            "property float z\nelement face 2\nproperty list uchar int vertex_indices\n"
+            "end_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n0\n");
+  ExpectLoadError(empty_face, "face 1 of mesh 0 has no vertices");
   // Assimp aborted on an element declared twice (ai_assert in its Triangulate).
   const std::string twice = TmpDir() + "/element_twice.ply";
   WriteText(twice,
@@ -706,7 +741,38 @@ TEST(LoadMesh, OffAndColladaCountsTheFileCannotHoldAreRefusedAtOnce) {
   EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(), 1.0);
   // Real files are not refused.
   EXPECT_FALSE(LoadMesh(Model("OFF/Cube.off")).triangles.empty());
+  EXPECT_FALSE(LoadMesh(Model("OFF/Wuson.off")).triangles.empty());
   EXPECT_FALSE(LoadMesh(Model("Collada/cube_triangulate.dae")).triangles.empty());
+  EXPECT_FALSE(LoadMesh(Model("Collada/ConcavePolygon.dae")).triangles.empty());
+}
+
+// Assimp recurses once per nested <node> (10,000 in 377 kB overflowed the stack, found
+// by inspection; fuzz_mesh's regressions/mesh/collada_nodes_10000_deep): a Collada file,
+// or any XML one (X3D, AMF, ...), whose elements nest deeper than 256 is refused.
+TEST(LoadMesh, DeeplyNestedXmlIsRefused) {
+  const std::string cube = ReadText(Model("Collada/cube_triangulate.dae"));
+  const size_t node = cube.find("<node"), end = cube.find("</node>") + 7;
+  ASSERT_NE(node, std::string::npos);
+  auto nested = [&](int depth) {
+    std::string open, close;
+    for (int i = 0; i < depth; ++i) {
+      open += "<node id=\"n" + std::to_string(i) + "\" name=\"n" + std::to_string(i) + "\">";
+      close += "</node>";
+    }
+    return cube.substr(0, node) + open + cube.substr(node, end - node) + close + cube.substr(end);
+  };
+  const std::string fine = TmpDir() + "/nodes_200_deep.dae";
+  WriteText(fine, nested(200));  // a skeleton's depth and more
+  EXPECT_EQ(LoadMesh(fine).triangles.size(),
+            LoadMesh(Model("Collada/cube_triangulate.dae")).triangles.size());
+  const std::string deep = TmpDir() + "/nodes_10000_deep.dae";
+  WriteText(deep, nested(10000));
+  ExpectLoadError(deep, "XML elements nested deeper than 256");
+  const std::string x3d = TmpDir() + "/deep.x3d";
+  std::string text = "<?xml version=\"1.0\"?>\n<X3D><Scene>\n";
+  for (int i = 0; i < 100000; ++i) text += "<Transform>";
+  WriteText(x3d, text + "\n");
+  ExpectLoadError(x3d, "line 3: XML elements nested deeper than 256");
 }
 
 TEST(LoadMesh, NoTriangles) {

@@ -219,6 +219,28 @@ TEST(Model, PrimitivesTooFineToRenderAreRefused) {
   ExpectRefused("many_fine_links.yaml", Links(many), "links[10].mesh");
 }
 
+// Thousands of links: resolving the parents takes count^2 steps and the
+// depth-first ordering recurses once per link of a chain. At most 256 links
+// (so no chain is deeper), refused before anything is allocated per link.
+TEST(Model, ModelsWithMoreThan256LinksAreRefused) {
+  auto chain = [](int links) {
+    std::string text;
+    for (int i = 0; i < links; ++i) {
+      text += "  - { name: l" + std::to_string(i) + ", joint: j" + std::to_string(i) +
+              (i > 0 ? ", parent: l" + std::to_string(i - 1) : std::string()) +
+              ", length: 0.01, mesh: { primitive: capsule, radius_proximal: 0.005, segments: 3, "
+              "rings: 1 } }\n";
+    }
+    return Links(text);
+  };
+  const Model longest = LoadModel(WriteFile("chain_256.yaml", chain(kMaxModelLinks)));
+  ASSERT_EQ(longest.links.size(), 256u);
+  EXPECT_EQ(longest.links.back().parent, 254);
+  ExpectRefused("chain_257.yaml", chain(kMaxModelLinks + 1), "links: 257 links, more than 256");
+  // 100,000 links: refused as quickly (the chain would recurse 100,000 deep).
+  ExpectRefused("chain_100000.yaml", chain(100000), "links: 100000 links, more than 256");
+}
+
 TEST(Model, AMeshFileIsLoadedRelativeToTheModel) {
   const std::string dir = std::string(MIMIC_TEST_TMP_DIR) + "/model";
   std::filesystem::create_directories(dir);

@@ -297,6 +297,30 @@ TEST(LoadRobot, RefusesBadFilesAndToleratesAbsentMeshes) {
   EXPECT_TRUE(robot.joints[0].axis.isApprox(Eigen::Vector3d::UnitZ()));  // normalised
 }
 
+// A chain of 20,000 links overflowed the stack (LoadRobot walks the tree
+// recursively), and TinyXML, under urdfdom, recurses once per nested element:
+// at most 256 links and joints, and elements nested at most 64 deep.
+TEST(LoadRobot, RefusesThousandsOfLinksAndDeepNesting) {
+  auto chain = [](int links) {
+    std::string text = "<robot name='chain'>";
+    for (int i = 0; i < links; ++i) text += "<link name='l" + std::to_string(i) + "'/>";
+    for (int i = 0; i + 1 < links; ++i) {
+      text += "<joint name='j" + std::to_string(i) + "' type='continuous'><parent link='l" +
+              std::to_string(i) + "'/><child link='l" + std::to_string(i + 1) + "'/></joint>";
+    }
+    return text + "</robot>";
+  };
+  const Robot longest = LoadRobot(WriteFile("chain_256.urdf", chain(kMaxRobotLinks)));
+  EXPECT_EQ(longest.joints.size(), 255u);
+  ExpectRefused(WriteFile("chain_257.urdf", chain(kMaxRobotLinks + 1)),
+                ": 257 links, more than 256");
+  ExpectRefused(WriteFile("chain_20000.urdf", chain(20000)), ": 20000 links, more than 256");
+  std::string deep = "<?xml version='1.0'?>\n<robot name='deep'>\n<link name='a'/>\n";
+  for (int i = 0; i < 100000; ++i) deep += "<x>";
+  ExpectRefused(WriteFile("deep.urdf", deep + "</robot>"),
+                ": line 4: XML elements nested deeper than 64");
+}
+
 // ---------------------------------------------------------------------------
 // Forward kinematics
 

@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdint>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -199,6 +200,42 @@ TEST(Synthetic, BadScenariosAreRefusedNamingTheField) {
     } catch (const Error& e) {
       EXPECT_NE(std::string(e.what()).find(path), std::string::npos) << e.what();
       EXPECT_NE(std::string(e.what()).find(field), std::string::npos) << e.what();
+    }
+  }
+}
+
+// A scenario's background (or texture) is decoded whole before it is resized: its size is
+// read from its header first (a 2.6 MB PNG of 30000 x 30000 black pixels took 24 s and
+// 5.4 GB), and a background video's from its stream.
+TEST(Synthetic, ImagesLargerThanAnyCameraAreRefusedBeforeDecoding) {
+  const std::string dir = std::string(MIMIC_TEST_TMP_DIR) + "/scenario";
+  std::filesystem::create_directories(dir);
+  auto big32 = [](uint32_t v) {
+    return std::string{char(v >> 24), char(v >> 16), char(v >> 8), char(v)};
+  };
+  const std::string huge = dir + "/huge.png";
+  std::ofstream(huge, std::ios::binary)
+      << std::string("\x89PNG\r\n\x1a\n", 8) + big32(13) + "IHDR" + big32(30000) + big32(30000) +
+             std::string("\x08\x02\0\0\0", 5) + std::string(64, '\0');
+  const std::string data = MIMIC_DATA_DIR;
+  const std::string base = "%YAML:1.0\n---\nmodel: " + data +
+                           "/models/right_arm.yaml\ncamera: " + data +
+                           "/cameras/seed_640x480.yaml\n"
+                           "trajectory: { root_position: [0, 0, 1.5], root_rotation: [0, 0, 0] }\n";
+  const std::pair<std::string, std::string> cases[] = {
+      {base + "background: huge.png\n", "background: " + huge},
+      {base + "appearance: [ { link: upper_arm, texture: huge.png } ]\n",
+       "appearance[0].texture: " + huge},
+  };
+  for (const auto& [text, field] : cases) {
+    const std::string path = dir + "/huge_image.yaml";
+    std::ofstream(path) << text;
+    try {
+      LoadScenario(path);
+      ADD_FAILURE() << field << " accepted";
+    } catch (const Error& e) {
+      EXPECT_EQ(std::string(e.what()),
+                path + ": " + field + ": a PNG of 30000 x 30000 pixels, more than 16384 on a side");
     }
   }
 }

@@ -9,6 +9,9 @@
 #include <fstream>
 #include <functional>
 #include <map>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -174,6 +177,118 @@ TEST(CsvWriters, AnUnwritableFileIsNamedWithTheReason) {
     message = e.what();
   }
   EXPECT_EQ(message, dir + "/stats.csv: cannot be written (Is a directory)");
+}
+
+// ---- the other files mimic writes ----------------------------------------------
+
+// A noisy frame (each ~ as large as a raw one in MJPEG or PNG), numbered.
+cv::Mat NoisyFrame(int k, cv::Size size = {320, 240}) {
+  cv::Mat image(size, CV_8UC3);
+  cv::randu(image, 0, 255);
+  cv::putText(image, std::to_string(k), {20, 40}, cv::FONT_HERSHEY_SIMPLEX, 1, {255, 255, 255});
+  return image;
+}
+
+// cv::FileStorage said nothing when its file could not be written, and the half-written
+// file was renamed into place: the camera, model, init and sequence files are now
+// written by mimic, the reason given and nothing left under either name.
+TEST(YamlFiles, AFullDiskNamesTheFileAndLeavesNoPartialFile) {
+  const std::string dir = TempDir("yaml");
+  const std::string path = dir + "/camera.yaml";
+  std::string message;
+  WithFileSizeLimit(100, [&] {
+    try {
+      SaveCamera(WriterFixture().camera, path);
+    } catch (const Error& e) {
+      message = e.what();
+    }
+  });
+  EXPECT_EQ(message, path + ": cannot be written (File too large)");
+  EXPECT_FALSE(fs::exists(path));
+  EXPECT_FALSE(fs::exists(path + ".tmp"));
+  SaveCamera(WriterFixture().camera, path);  // and without the limit it is written whole
+  EXPECT_EQ(LoadCamera(path).width, 640);
+}
+
+TEST(ImageFiles, AFullDiskNamesTheFileAndRemovesThePartialImage) {
+  const std::string dir = TempDir("image");
+  const std::string path = dir + "/000000.png";
+  std::string message;
+  WithFileSizeLimit(50000, [&] {
+    try {
+      WriteImageFile(path, NoisyFrame(0));  // about 230 kB
+    } catch (const Error& e) {
+      message = e.what();
+    }
+  });
+  EXPECT_EQ(message, path + ": cannot be written (File too large)");
+  EXPECT_FALSE(fs::exists(path));
+  WriteImageFile(path, NoisyFrame(0));
+  EXPECT_EQ(cv::imread(path).size(), cv::Size(320, 240));
+}
+
+TEST(OverlayWriter, AFolderOnAFullDiskKeepsItsCompleteFrames) {
+  const std::string dir = TempDir("overlay_folder") + "/";
+  std::string message;
+  int written = 0;
+  // The limit is per file: three black frames fit (a few kB each), the noisy fourth
+  // (a PNG of 640 x 480 noise is over 900 kB) does not.
+  WithFileSizeLimit(500000, [&] {
+    OverlayWriter writer(dir, {640, 480}, 30);
+    try {
+      for (; written < 10; ++written) {
+        writer.Write(written < 3 ? cv::Mat(480, 640, CV_8UC3, cv::Scalar::all(0))
+                                 : NoisyFrame(written, {640, 480}));
+      }
+      writer.Close();
+    } catch (const Error& e) {
+      message = e.what();
+    }
+  });
+  EXPECT_EQ(written, 3);
+  EXPECT_EQ(message, dir +
+                         "000003.png: cannot be written (File too large); the folder holds "
+                         "its first 3 frames");
+  for (int k = 0; k < 3; ++k) {
+    EXPECT_EQ(cv::imread(dir + "00000" + std::to_string(k) + ".png").size(), cv::Size(640, 480));
+  }
+  EXPECT_FALSE(fs::exists(dir + "000003.png"));
+}
+
+// cv::VideoWriter reports no failed write: the video is checked when it is closed.
+TEST(OverlayWriter, AVideoTheDiskCutShortIsNamedWithTheFramesItHolds) {
+  for (const char* name : {"overlay.avi", "overlay.mp4"}) {
+    SCOPED_TRACE(name);
+    const std::string path = TempDir("overlay_video") + "/" + name;
+    std::string message;
+    WithFileSizeLimit(1 << 20, [&] {
+      OverlayWriter writer(path, {320, 240}, 30);
+      for (int k = 0; k < 40; ++k) writer.Write(NoisyFrame(k));
+      try {
+        writer.Close();
+      } catch (const Error& e) {
+        message = e.what();
+      }
+    });
+    ASSERT_EQ(message.find(path + ": cannot be written in full: it holds "), 0u) << message;
+    EXPECT_NE(message.find(" of the 40 frames written (the disk is full, or a write failed)"),
+              std::string::npos)
+        << message;
+    EXPECT_EQ(message.find('\n'), std::string::npos);
+    const int held = std::stoi(message.substr(message.find("holds ") + 6));
+    // The frames it says it holds all decode (MJPEG: 1 MB holds a few of the ~200 kB
+    // frames; an MP4 without its index, written last, holds none).
+    EXPECT_LT(held, 40);
+    cv::VideoCapture video(path, cv::CAP_FFMPEG);
+    cv::Mat frame;
+    for (int k = 0; k < held; ++k) ASSERT_TRUE(video.read(frame)) << k;
+
+    // Without the limit the same video is whole: no error.
+    OverlayWriter whole(path, {320, 240}, 30);
+    for (int k = 0; k < 40; ++k) whole.Write(NoisyFrame(k));
+    EXPECT_NO_THROW(whole.Close());
+    EXPECT_EQ(whole.Finish(), "");  // once
+  }
 }
 
 }  // namespace

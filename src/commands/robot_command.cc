@@ -133,6 +133,7 @@ int RunRobotCommand(int argc, char** argv) {
                                  (command.held ? " (held)" : ""));
       }
     }
+    if (writer) writer->Close();  // a video the disk cut short is an error
   } catch (const std::exception& e) {
     line.Error(e.what());
     return 1;

@@ -104,9 +104,13 @@ TrackExit ExitFor(V4l2Fault fault) {
 // is tracked, so that a bad URDF or address costs nothing.
 class Sinks {
  public:
+  // OVERLAY_ERROR: where a failed write leaves the overlay video's own error.
   Sinks(const TrackSessionOptions& options, const Model& model, const Camera& camera,
-        cv::Size frame_size, double fps)
-      : model_(model), camera_(camera), writer_(options.output, model, camera) {
+        cv::Size frame_size, double fps, std::string* overlay_error)
+      : model_(model),
+        camera_(camera),
+        overlay_error_(overlay_error),
+        writer_(options.output, model, camera) {
 #if MIMIC_WITH_ROBOT
     if (!options.robot.empty()) {
       robot_ = std::make_unique<Robot>(LoadRobot(options.robot, /*load_meshes=*/false));
@@ -147,8 +151,26 @@ class Sinks {
 #endif
   }
 
+  // Ends the overlay video, checking that it holds every frame (a full disk);
+  // throws mimic::Error naming it otherwise.
+  void Close() {
+    if (overlay_) overlay_->Close();
+  }
+
   // Writes E, tracked on FROM, everywhere; false when the user closed the window.
   bool Write(const FrameEstimate& e, const Frame& from) {
+    try {
+      return WriteAll(e, from);
+    } catch (const Error&) {
+      // A file that could not be written ends the run: the overlay video, which
+      // says nothing of its own failed writes, is checked too (for its own line).
+      if (overlay_) *overlay_error_ = overlay_->Finish();
+      throw;
+    }
+  }
+
+ private:
+  bool WriteAll(const FrameEstimate& e, const Frame& from) {
     writer_.Write(e);
 #if MIMIC_WITH_ROBOT
     if (teleoperator_) {
@@ -176,9 +198,9 @@ class Sinks {
     return !window_ || !window_->ShowAndPoll(drawn);
   }
 
- private:
   const Model& model_;
   const Camera& camera_;
+  std::string* overlay_error_;
   TrackWriter writer_;
 #if MIMIC_WITH_ROBOT
   std::unique_ptr<Robot> robot_;
@@ -287,6 +309,7 @@ TrackExit TrackSession::Run() {
   std::unique_ptr<FrameSource> source;
   bool source_ended = false;  // Next() said kEnd: the camera's fault, if any, is final
   std::string end_reason;
+  std::string overlay_error;  // the overlay video's, when another file's write ended the run
   // Why a camera ended, read once its thread is stopped; kNone unless it ended by itself.
   auto camera_fault = [&] {
     if (live != nullptr) live->Stop();
@@ -328,11 +351,14 @@ TrackExit TrackSession::Run() {
                              " frames cannot be read: " + why
                        : "the first frame cannot be read: " + why);
     }
-    if (frame.grey.cols != camera.width || frame.grey.rows != camera.height) {
-      throw Error(frame.name + ": " + std::to_string(frame.grey.cols) + "x" +
-                  std::to_string(frame.grey.rows) + " differs from " + args.camera + ": " +
-                  std::to_string(camera.width) + "x" + std::to_string(camera.height));
-    }
+    // "000005.png: 320x240 differs from camera.yaml: 640x480"; "" when it does not.
+    auto wrong_size = [&](const Frame& f) {
+      if (f.grey.cols == camera.width && f.grey.rows == camera.height) return std::string();
+      return f.name + ": " + std::to_string(f.grey.cols) + "x" + std::to_string(f.grey.rows) +
+             " differs from " + args.camera + ": " + std::to_string(camera.width) + "x" +
+             std::to_string(camera.height);
+    };
+    if (const std::string wrong = wrong_size(frame); !wrong.empty()) throw Error(wrong);
     if (std::isnan(frame.capture_time)) frame.capture_time = MonotonicNow();
 
     Tracker tracker(model, camera, args.tracker);
@@ -340,7 +366,7 @@ TrackExit TrackSession::Run() {
       std::fprintf(stderr, "mimic-track: initialisation cancelled; nothing written\n");
       return stop_ ? TrackExit::kInterrupted : TrackExit::kBadInput;
     }
-    Sinks sinks(args, tracker.model(), camera, frame.grey.size(), source->Fps());
+    Sinks sinks(args, tracker.model(), camera, frame.grey.size(), source->Fps(), &overlay_error);
     auto emit = [&](FrameEstimate e, const Frame& from) {
       e.capture_time = from.capture_time;
       e.latency_ms = (MonotonicNow() - from.capture_time) * 1e3;
@@ -369,7 +395,10 @@ TrackExit TrackSession::Run() {
       // frame is reused, so a file's would otherwise stay the first frame's.)
       if (!live || std::isnan(frame.capture_time)) frame.capture_time = MonotonicNow();
       FrameEstimate e;
-      if (status == FrameStatus::kUnreadable) {
+      // A later frame of another size (an image folder's frames not all one size) is
+      // skipped as an unreadable one is, and said so: the first frame's size is the camera's.
+      if (status == FrameStatus::kOk) why = wrong_size(frame);
+      if (status == FrameStatus::kUnreadable || !why.empty()) {
         std::fprintf(stderr, "%smimic-track: skipped: %s\n", args.quiet ? "" : "\n", why.c_str());
         e = emit(tracker.Skip(frame.index, frame.timestamp, why), frame);
       } else {
@@ -387,9 +416,12 @@ TrackExit TrackSession::Run() {
     }
     if (!args.quiet) std::fprintf(stderr, "\n");
     sinks.ReportFailedSends();
+    sinks.Close();
   } catch (const std::exception& e) {
     if (!args.quiet && frames_done > 0) std::fprintf(stderr, "\n");
     std::fprintf(stderr, "mimic-track: error: %s\n", e.what());
+    if (!overlay_error.empty())
+      std::fprintf(stderr, "mimic-track: error: %s\n", overlay_error.c_str());
     if (live != nullptr) live->Stop();
     return TrackExit::kBadInput;
   }

@@ -5,6 +5,7 @@
 #include <limits>
 #include <opencv2/core.hpp>
 
+#include "core/image_header.h"
 #include "core/yaml_io.h"
 #include "mimic/core/check.h"
 #include "mimic/core/error.h"
@@ -73,10 +74,8 @@ void ReadDistortion(const yaml::Node& node, Camera* camera) {
 }
 
 // An image side in pixels: positive, and no larger than any camera makes
-// (8K is 7680), so that a typing error does not allocate gigabytes for
-// every frame rendered or compared.
-constexpr int kMaxImageSide = 16384;
-
+// (kMaxImageSide; 8K is 7680), so that a typing error does not allocate
+// gigabytes for every frame rendered or compared.
 int ImageSide(const yaml::Node& node) {
   const int value = node.Int();
   if (value <= 0) node.Fail("must be positive, got " + std::to_string(value));
@@ -177,9 +176,16 @@ Camera LoadCamera(const std::string& path) {
     if (resolution.Size() != 2) resolution.Fail("expected [width, height]");
     camera.width = ImageSide(resolution[0]);
     camera.height = ImageSide(resolution[1]);
+    if (const std::string why = CheckImageSize(camera.width, camera.height); !why.empty()) {
+      resolution.Fail(why);
+    }
   } else {
     camera.width = ImageSide(root["image_width"]);
     camera.height = ImageSide(root["image_height"]);
+    // And the area: a frame of 16384 x 16384 is 268 megapixels (800 MB in colour).
+    if (const std::string why = CheckImageSize(camera.width, camera.height); !why.empty()) {
+      yaml::Node{cv::FileNode(), path, "image_width x image_height"}.Fail(why);
+    }
   }
 
   const yaml::Node k_node = either("camera_matrix", "cameraMatrix");

@@ -1,11 +1,19 @@
 #include "core/yaml_io.h"
 
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 
+#include "core/markup_checks.h"
 #include "core/text_format.h"
 #include "mimic/core/error.h"
 
@@ -146,15 +154,13 @@ namespace {
 // column followed by a line less indented). Refused here, before OpenCV sees
 // the text: the root must be a block map in the first column (then it ends only
 // at the end of the file), in one document (no "..." and no second "---",
-// and "---" alone on its line), with brackets nested at most kMaxDepth deep,
-// and no control characters but tabs.
-// XML and JSON (not starting with %YAML) go to OpenCV's other parsers as they are.
-void CheckYamlLayout(const std::string& path) {
-  constexpr int kMaxDepth = 64;
-  std::ifstream in(path, std::ios::binary);
+// and "---" alone on its line), with brackets nested at most kMaxMarkupDepth
+// deep, and no control characters but tabs. Throws naming PATH and the line.
+void CheckYamlLayout(const std::string& path, const std::string& text) {
+  std::istringstream in(text);
   std::string line;
   int number = 0;
-  bool yaml = false, root = false, marker = false;
+  bool root = false, marker = false;
   int depth = 0;
   auto fail = [&](const std::string& what) {
     throw Error(path + ": line " + std::to_string(number) + ": " + what);
@@ -162,13 +168,6 @@ void CheckYamlLayout(const std::string& path) {
   while (std::getline(in, line)) {
     ++number;
     if (!line.empty() && line.back() == '\r') line.pop_back();
-    const size_t first = line.find_first_not_of(" \t");
-    if (!yaml) {
-      if (first == std::string::npos) continue;
-      if (line.compare(first, 5, "%YAML") != 0) return;  // XML or JSON
-      yaml = true;
-      continue;
-    }
     // A NUL ends OpenCV's line buffer early, and the rest of the line is
     // read as the next one: with a NUL in a comment it looped forever too.
     for (const char c : line) {
@@ -178,6 +177,7 @@ void CheckYamlLayout(const std::string& path) {
         fail(std::string("a control character (") + code + ") in a text file");
       }
     }
+    const size_t first = line.find_first_not_of(" \t");
     if (first == std::string::npos || line[first] == '#') continue;
     if (line[0] == '%' && !root) continue;  // a directive
     if (line.compare(0, 3, "---") == 0 || line.compare(0, 3, "...") == 0) {
@@ -206,7 +206,9 @@ void CheckYamlLayout(const std::string& path) {
       } else if (c == '#') {
         break;
       } else if (c == '[' || c == '{') {
-        if (++depth > kMaxDepth) fail("brackets nested deeper than " + std::to_string(kMaxDepth));
+        if (++depth > kMaxMarkupDepth) {
+          fail("brackets nested deeper than " + std::to_string(kMaxMarkupDepth));
+        }
       } else if ((c == ']' || c == '}') && depth > 0) {
         --depth;
       }
@@ -214,30 +216,113 @@ void CheckYamlLayout(const std::string& path) {
   }
 }
 
+// OpenCV's XML parser recurses once per element, as deep as the file nests
+// them (100,000 levels in 700 kB overflowed the stack); like YAML, no
+// control characters but tabs and line ends (a NUL ends OpenCV's line buffer).
+void CheckXmlLayout(const std::string& path, const std::string& text) {
+  int number = 1;
+  for (const char c : text) {
+    if (c == '\n') ++number;
+    if (static_cast<unsigned char>(c) < 0x20 && c != '\t' && c != '\n' && c != '\r') {
+      char code[8];
+      std::snprintf(code, sizeof code, "0x%02x", static_cast<unsigned char>(c));
+      throw Error(path + ": line " + std::to_string(number) + ": a control character (" + code +
+                  ") in a text file");
+    }
+  }
+  const std::string why = CheckXmlNesting(text);
+  if (!why.empty()) throw Error(path + ": " + why);
+  // OpenCV's XML parser dereferences a null pointer when the text ends inside a
+  // tag after an attribute's '=' ("<a x=" and spaces: a SEGV, found by
+  // fuzz_model). Every '<' must find its '>' (outside quotes; comments skipped).
+  number = 1;
+  for (size_t i = 0; i < text.size(); ++i) {
+    if (text[i] == '\n') ++number;
+    if (text[i] != '<') continue;
+    const int start = number;
+    if (text.compare(i, 4, "<!--") == 0) {
+      const size_t end = text.find("-->", i + 4);
+      if (end == std::string::npos) {
+        throw Error(path + ": line " + std::to_string(start) + ": a comment never closed");
+      }
+      number += static_cast<int>(std::count(text.begin() + i, text.begin() + end, '\n'));
+      i = end + 2;
+      continue;
+    }
+    char quote = 0;
+    size_t k = i + 1;
+    for (; k < text.size(); ++k) {
+      const char c = text[k];
+      if (c == '\n') ++number;
+      if (quote != 0) {
+        if (c == quote) quote = 0;
+      } else if (c == '"' || c == '\'') {
+        quote = c;
+      } else if (c == '>') {
+        break;
+      }
+    }
+    if (k >= text.size()) {
+      throw Error(path + ": line " + std::to_string(start) + ": a tag never closed by '>'");
+    }
+    i = k;
+  }
+}
+
+// OpenCV's message for a parse error, as "line N: what" (from memory it has
+// "(N): what" in `func`, the function's name in `err`), on one line.
+std::string ParseErrorOf(const cv::Exception& e) {
+  std::string what = e.func.empty() ? e.err : e.func;
+  if (what.size() > 1 && what[0] == '(') {
+    const size_t close = what.find("): ");
+    if (close != std::string::npos && close > 1 &&
+        what.find_first_not_of("0123456789", 1) == close) {
+      what = "line " + what.substr(1, close - 1) + ": " + what.substr(close + 3);
+    }
+  }
+  return OneLine(what.empty() ? "parse error" : what);
+}
+
 }  // namespace
 
 cv::FileStorage OpenForRead(const std::string& path) {
   std::error_code ec;
   if (!fs::is_regular_file(path, ec)) throw Error(path + ": no such file");
-  CheckYamlLayout(path);
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream bytes;
+  bytes << in.rdbuf();
+  if (!in) throw Error(path + ": cannot be read");
+  std::string text = bytes.str();
+  // The format as OpenCV tells it, from the first bytes after a UTF-8 BOM. The
+  // text checked is the text OpenCV parses: it reads it from memory (from the
+  // file, a name ending in .gz would be decompressed past the checks).
+  if (text.compare(0, 3, "\xEF\xBB\xBF") == 0) text.erase(0, 3);
+  std::string format;
+  if (text.compare(0, 5, "%YAML") == 0) {
+    format = "YAML";
+    CheckYamlLayout(path, text);
+  } else if (text.compare(0, 5, "<?xml") == 0) {
+    format = "XML";
+    CheckXmlLayout(path, text);
+  } else if (text.compare(0, 1, "{") == 0) {
+    // OpenCV's JSON parser recurses per bracket like the others, and mimic
+    // never writes JSON nor documents reading it: not one more parser to guard.
+    throw Error(path + ": JSON is not read (mimic reads OpenCV's YAML, %YAML:1.0, or XML)");
+  } else {
+    throw Error(path + ": " + (text.empty() ? "empty file" : "not an OpenCV YAML file") +
+                " (its first line must be %YAML:1.0, or <?xml ...?> for XML)");
+  }
   cv::FileStorage storage;
   try {
-    storage.open(path, cv::FileStorage::READ | cv::FileStorage::FORMAT_YAML);
+    storage.open(text, cv::FileStorage::READ | cv::FileStorage::MEMORY);
   } catch (const cv::Exception& e) {
-    // OpenCV 4.6 puts the parser's text ("file(20): Incorrect indentation")
-    // in `func` and the function's name in `err`; keep both, on one line.
-    std::string what = e.func.empty() ? e.err : e.func + " in " + e.err;
-    if (what.empty()) what = "parse error";
-    for (char& c : what) {
-      if (c == '\n') c = ' ';
-    }
-    throw Error(path + ": not valid YAML (" + what + ")");
+    throw Error(path + ": not valid " + format + " (" + ParseErrorOf(e) + ")");
   } catch (const std::exception& e) {
     // OpenCV's parser lets the standard library's own escape (std::length_error
     // for a key that is empty, ": value").
-    throw Error(path + ": not valid YAML (" + OneLine(e.what()) + ")");
+    throw Error(path + ": not valid " + format + " (" + OneLine(e.what()) + ")");
   }
-  if (!storage.isOpened()) throw Error(path + ": cannot be read as YAML");
+  if (!storage.isOpened()) throw Error(path + ": cannot be read as " + format);
   return storage;
 }
 
@@ -246,24 +331,45 @@ Node Root(const cv::FileStorage& storage, const std::string& path) {
 }
 
 Writer::Writer(const std::string& path) : path_(path), temp_path_(path + ".tmp") {
-  if (!fs_.open(temp_path_, cv::FileStorage::WRITE | cv::FileStorage::FORMAT_YAML)) {
+  // Into memory, then written by Close(): cv::FileStorage would not say that a
+  // write failed (a full disk), and a file left half written would be renamed.
+  if (!fs_.open(".yaml",
+                cv::FileStorage::WRITE | cv::FileStorage::MEMORY | cv::FileStorage::FORMAT_YAML)) {
     throw Error(path + ": cannot be written");
   }
 }
 
 Writer::~Writer() {
-  if (!closed_) {
-    fs_.release();
-    std::remove(temp_path_.c_str());
-  }
+  if (!closed_) fs_.release();
 }
 
 void Writer::Close() {
-  fs_.release();
   closed_ = true;
+  const std::string text = fs_.releaseAndGetString();
+  const int fd = ::open(temp_path_.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0666);
+  if (fd < 0) throw Error(path_ + ": cannot be written (" + std::strerror(errno) + ")");
+  std::string why;
+  for (size_t done = 0; done < text.size() && why.empty();) {
+    const ssize_t n = ::write(fd, text.data() + done, text.size() - done);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) {
+      // EFBIG past a file-size limit (SIGXFSZ ignored), ENOSPC on a full disk.
+      why = n < 0 ? std::strerror(errno) : "nothing written";
+    } else {
+      done += static_cast<size_t>(n);
+    }
+  }
+  if (::close(fd) != 0 && why.empty()) why = std::strerror(errno);
+  if (!why.empty()) {
+    std::remove(temp_path_.c_str());
+    throw Error(path_ + ": cannot be written (" + why + ")");
+  }
   std::error_code ec;
   fs::rename(temp_path_, path_, ec);
-  if (ec) throw Error(path_ + ": cannot be written (" + ec.message() + ")");
+  if (ec) {
+    std::remove(temp_path_.c_str());
+    throw Error(path_ + ": cannot be written (" + ec.message() + ")");
+  }
 }
 
 std::string DirectoryOf(const std::string& path) {

@@ -35,13 +35,19 @@ struct Node {
   cv::Mat Matrix() const;  // !!opencv-matrix, as CV_64F
 };
 
-// Opens a file for reading; throws mimic::Error when it is missing or is not
-// valid YAML. The returned storage must outlive the nodes read from it.
+// Opens a file for reading: OpenCV's YAML (%YAML:1.0 first) or XML (<?xml),
+// parsed from memory after the checks that keep OpenCV's parsers from looping
+// forever or recursing without bound (a layout mimic never writes, brackets or
+// elements nested more than kMaxMarkupDepth deep, control characters). Throws
+// mimic::Error naming the file (and the line) when it is missing, is another
+// format (JSON too) or is not valid. The storage must outlive its nodes.
 cv::FileStorage OpenForRead(const std::string& path);
 Node Root(const cv::FileStorage& storage, const std::string& path);
 
-// Writes through `path + ".tmp"` and renames on Close(), so a crash never
-// leaves a half-written file under the final name.
+// Writes into memory; Close() writes the text to `path + ".tmp"` and renames
+// it, so that neither a crash nor a full disk leaves a half-written file under
+// the final name. Close() throws mimic::Error naming the file and the reason
+// (File too large, No space left on device) when the text cannot be written.
 class Writer {
  public:
   explicit Writer(const std::string& path);

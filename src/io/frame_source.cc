@@ -15,6 +15,7 @@
 #include <utility>
 #include <vector>
 
+#include "core/image_header.h"
 #include "core/text_format.h"
 #include "core/yaml_io.h"
 #include "mimic/core/error.h"
@@ -220,6 +221,12 @@ bool DecodeImageFile(const std::string& path, cv::Mat* grey, cv::Mat* color, std
     *why = "cannot be read";
     return false;
   }
+  // The decoder allocates the whole image from the header first: refuse a
+  // size no camera makes before it does.
+  if (const std::string large = CheckImageHeader(data.data(), data.size()); !large.empty()) {
+    *why = large;
+    return false;
+  }
   cv::Mat image;
   try {
     image = cv::imdecode(data, cv::IMREAD_ANYDEPTH | cv::IMREAD_ANYCOLOR);
@@ -284,6 +291,10 @@ class VideoSource : public FrameSource {
       }
     }
     if (!capture_.isOpened()) throw Error(path + ": cannot be opened as a video (" + why + ")");
+    // The stream's size, from its header, before a frame is decoded.
+    const std::string large = CheckImageSize(std::llround(capture_.get(cv::CAP_PROP_FRAME_WIDTH)),
+                                             std::llround(capture_.get(cv::CAP_PROP_FRAME_HEIGHT)));
+    if (!large.empty()) throw Error(path + ": its frames are " + large);
     const double fps = capture_.get(cv::CAP_PROP_FPS);
     fps_ = std::isfinite(fps) && fps > 0 ? fps : fallback_fps;
     // FFmpeg reports INT64_MIN when the container does not say.

@@ -16,6 +16,7 @@
 #include <opencv2/imgproc.hpp>
 #include <utility>
 
+#include "core/image_header.h"
 #include "core/text_format.h"
 #include "mimic/core/error.h"
 
@@ -383,8 +384,11 @@ FrameStatus V4l2Camera::Next(Frame* frame, std::string* error) {
     why = "the driver marked the frame as corrupt";
   } else if (fourcc_ == V4L2_PIX_FMT_MJPEG) {
     const size_t used = std::min<size_t>(buf.bytesused, mem.length);
+    const std::string large = CheckImageHeader(static_cast<const unsigned char*>(mem.start), used);
     if (used == 0) {
       why = "empty JPEG frame";
+    } else if (!large.empty()) {
+      why = large;  // decoding would allocate it whole first
     } else {
       try {
         const cv::Mat bytes(1, static_cast<int>(used), CV_8UC1, mem.start);

@@ -288,8 +288,96 @@ cv::Mat DrawOverlay(const cv::Mat& frame, const Model& model, const Camera& came
   return out;
 }
 
+void WriteImageFile(const std::string& path, const cv::Mat& image, const std::vector<int>& params) {
+  std::vector<uchar> bytes;
+  const std::string extension = fs::path(path).extension().string();
+  bool encoded = false;
+  try {
+    encoded = cv::imencode(extension.empty() ? ".png" : extension, image, bytes, params);
+  } catch (const cv::Exception& e) {
+    throw Error(path + ": cannot be encoded (" + OneLine(e.err) + ")");
+  }
+  if (!encoded) throw Error(path + ": cannot be encoded");
+  const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0666);
+  if (fd < 0) throw Error(path + ": cannot be written (" + std::strerror(errno) + ")");
+  std::string why;
+  for (size_t done = 0; done < bytes.size() && why.empty();) {
+    const ssize_t n = ::write(fd, bytes.data() + done, bytes.size() - done);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) {
+      why = n < 0 ? std::strerror(errno) : "nothing written";
+    } else {
+      done += static_cast<size_t>(n);
+    }
+  }
+  if (::close(fd) != 0 && why.empty()) why = std::strerror(errno);
+  if (!why.empty()) {
+    ::unlink(path.c_str());  // no partial image left behind
+    throw Error(path + ": cannot be written (" + why + ")");
+  }
+}
+
+namespace {
+
+// FFmpeg's own messages ("moov atom not found") while a cut-off video is read
+// back, which would make the one-line error several: OpenCV sets FFmpeg's log
+// level from OPENCV_FFMPEG_LOGLEVEL at every open (AV_LOG_ERROR without it),
+// so the variable is set to AV_LOG_QUIET for the check, and restored after.
+class QuietFfmpeg {
+ public:
+  QuietFfmpeg() {
+    const char* old = std::getenv(kVariable);
+    had_ = old != nullptr;
+    if (had_) old_ = old;
+    setenv(kVariable, "-8", 1);
+  }
+  ~QuietFfmpeg() {
+    if (had_) {
+      setenv(kVariable, old_.c_str(), 1);
+    } else {
+      unsetenv(kVariable);
+    }
+  }
+  QuietFfmpeg(const QuietFfmpeg&) = delete;
+  QuietFfmpeg& operator=(const QuietFfmpeg&) = delete;
+
+ private:
+  static constexpr const char* kVariable = "OPENCV_FFMPEG_LOGLEVEL";
+  bool had_ = false;
+  std::string old_;
+};
+
+// The whole frames in the video at PATH, counted without decoding them: the
+// demuxer's packets (OpenCV's raw mode), an MJPEG one only when it ends with
+// JPEG's end-of-image marker (a packet the disk cut short does not). A file
+// FFmpeg cannot open (an MP4 whose index, written last, is missing) holds none.
+int WholeFramesIn(const std::string& path, bool mjpeg) {
+  const QuietFfmpeg quiet;
+  cv::VideoCapture video;
+  int frames = 0;
+  try {
+    if (!video.open(path, cv::CAP_FFMPEG)) return 0;
+    video.set(cv::CAP_PROP_FORMAT, -1);  // packets, not decoded frames
+    cv::Mat packet;
+    while (video.grab()) {
+      if (mjpeg) {
+        if (!video.retrieve(packet) || packet.total() < 2) break;
+        const uchar* end = packet.ptr<uchar>() + packet.total() * packet.elemSize();
+        if (end[-2] != 0xFF || end[-1] != 0xD9) break;
+      }
+      ++frames;
+    }
+  } catch (const cv::Exception&) {
+    // what was counted stands
+  }
+  return frames;
+}
+
+}  // namespace
+
 struct OverlayWriter::Video {
   cv::VideoWriter writer;
+  bool mjpeg = true;
 };
 
 OverlayWriter::OverlayWriter(const std::string& path, cv::Size size, double fps) : path_(path) {
@@ -303,16 +391,17 @@ OverlayWriter::OverlayWriter(const std::string& path, cv::Size size, double fps)
   }
   std::string ext = p.extension().string();
   for (char& c : ext) c = static_cast<char>(std::tolower(c));
-  const int fourcc = ext == ".mp4" ? cv::VideoWriter::fourcc('m', 'p', '4', 'v')
-                                   : cv::VideoWriter::fourcc('M', 'J', 'P', 'G');
   video_ = std::make_unique<Video>();
+  video_->mjpeg = ext != ".mp4";
+  const int fourcc = video_->mjpeg ? cv::VideoWriter::fourcc('M', 'J', 'P', 'G')
+                                   : cv::VideoWriter::fourcc('m', 'p', '4', 'v');
   if (!video_->writer.open(path, cv::CAP_FFMPEG, fourcc, fps > 0 ? fps : 30, size, true)) {
     throw Error(path + ": cannot be written as a video (try .avi, or a folder ending in /)");
   }
 }
 
 OverlayWriter::~OverlayWriter() {
-  if (video_) video_->writer.release();
+  if (video_ && !closed_) video_->writer.release();
 }
 
 void OverlayWriter::Write(const cv::Mat& image) {
@@ -320,10 +409,31 @@ void OverlayWriter::Write(const cv::Mat& image) {
     video_->writer.write(image);
   } else {
     char name[32];
-    std::snprintf(name, sizeof name, "/%06d.png", count_);
-    if (!cv::imwrite(folder_ + name, image)) throw Error(folder_ + name + ": cannot be written");
+    std::snprintf(name, sizeof name, folder_.back() == '/' ? "%06d.png" : "/%06d.png", count_);
+    try {
+      WriteImageFile(folder_ + name, image);
+    } catch (const Error& e) {
+      throw Error(std::string(e.what()) + "; the folder holds its first " + std::to_string(count_) +
+                  " frames");
+    }
   }
   ++count_;
+}
+
+std::string OverlayWriter::Finish() {
+  if (!video_ || closed_) return "";
+  closed_ = true;
+  video_->writer.release();
+  // cv::VideoWriter says nothing of a write that failed: count what the file holds.
+  const int held = WholeFramesIn(path_, video_->mjpeg);
+  if (held >= count_) return "";
+  return path_ + ": cannot be written in full: it holds " + std::to_string(held) + " of the " +
+         std::to_string(count_) + " frames written (the disk is full, or a write failed)";
+}
+
+void OverlayWriter::Close() {
+  const std::string why = Finish();
+  if (!why.empty()) throw Error(why);
 }
 
 }  // namespace mimic

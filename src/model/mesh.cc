@@ -11,6 +11,7 @@
 #include <cctype>
 #include <climits>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
@@ -22,6 +23,7 @@
 #include <system_error>
 #include <utility>
 
+#include "core/markup_checks.h"
 #include "core/text_format.h"
 #include "mimic/core/check.h"
 #include "mimic/core/error.h"
@@ -267,10 +269,14 @@ std::vector<double> Linspace(double from, double to, int intervals) {
 void CheckPlyCounts(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   std::string line;
-  // Assimp takes "ply" or "PLY" and a space or line break as the magic.
-  if (!std::getline(in, line) || line.size() < 3 ||
-      (line.compare(0, 3, "ply") != 0 && line.compare(0, 3, "PLY") != 0) ||
-      (line.size() > 3 && !std::isspace(static_cast<unsigned char>(line[3])))) {
+  // Assimp's magic is the first line's first three letters, each of either case
+  // ("pLy" too), whatever follows them on the line (a first line "PLY\xFF..." it
+  // read as PLY, past the end of a file without end_header: a SEGV, fuzz_mesh).
+  auto letter = [&line](size_t i, char c) {
+    return line[i] == c || line[i] == static_cast<char>(std::toupper(c));
+  };
+  if (!std::getline(in, line) || line.size() < 3 || !letter(0, 'p') || !letter(1, 'l') ||
+      !letter(2, 'y')) {
     return;
   }
   constexpr size_t kMaxHeaderLines = 10000;
@@ -347,6 +353,90 @@ void CheckPlyCounts(const std::string& path) {
   }
 }
 
+// Assimp reads an OFF file's faces twice, first their sizes (the vertices it
+// allocates), then their indices, and the two passes step over a face of 0 or
+// more than 9 vertices differently: the second then writes past the vertices
+// the first allocated (a SEGV, found by fuzz_mesh). So every face line must
+// start with a count from 1 to 9, and there must be as many as the header says.
+// The lines are split as assimp splits them: from the token after the header's
+// edge count (which must be a whole number, as must the other counts: "3 4"
+// then a vertex read the vertex's first digits as the edge count), runs of
+// characters up to a line end ('\r', '\n', '\f'; empty lines skipped), at most
+// 4096 each; the first NUL ends the text.
+void CheckOffFaces(const std::string& path, unsigned long long vertices, unsigned long long faces) {
+  std::ifstream in(path, std::ios::binary);
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  text = text.substr(0, text.find('\0'));
+  const size_t n = text.size();
+  auto line_end = [&](size_t i) { return text[i] == '\r' || text[i] == '\n' || text[i] == '\f'; };
+  auto space = [&](size_t i) { return text[i] == ' ' || text[i] == '\t'; };
+  size_t i = 0;
+  // NextToken: spaces and line ends, and whole lines from a '#'.
+  auto next_token = [&] {
+    while (i < n && (space(i) || line_end(i))) ++i;
+    while (i < n && text[i] == '#') {
+      while (i < n && !line_end(i)) ++i;
+      while (i < n && (space(i) || line_end(i))) ++i;
+    }
+  };
+  auto whole_number = [&] {  // a token of digits only; false otherwise
+    const size_t start = i;
+    while (i < n && std::isdigit(static_cast<unsigned char>(text[i]))) ++i;
+    return i > start && (i == n || space(i) || line_end(i) || text[i] == '#');
+  };
+  next_token();
+  size_t k = i;
+  if (text.compare(k, 2, "ST") == 0) k += 2;
+  for (const char flag : {'C', 'N', '4', 'n'}) {
+    if (k < n && text[k] == flag) ++k;
+  }
+  const bool keyword = text.compare(k, 3, "OFF") == 0;
+  const bool dimension = keyword && text.substr(i, k - i).find('n') != std::string::npos;
+  if (keyword) {
+    i = k + 3;
+    next_token();
+  }
+  if (dimension) {
+    whole_number();
+    next_token();
+  }
+  for (const char* count : {"vertex", "face", "edge"}) {
+    if (!whole_number()) {
+      throw Error(path + ": its OFF header's " + count + " count is not a whole number");
+    }
+    next_token();
+  }
+  // GetNextLine: the next run up to a line end, at most 4096 characters.
+  auto next_line = [&](std::string* line) {
+    if (i >= n) return false;
+    const size_t start = i;
+    while (i < n && !line_end(i) && i - start < 4096) ++i;
+    *line = text.substr(start, i - start);
+    while (i < n && line_end(i)) ++i;
+    return true;
+  };
+  std::string line;
+  for (unsigned long long v = 0; v < vertices; ++v) {
+    if (!next_line(&line)) return;  // assimp says the vertices are too few
+  }
+  for (unsigned long long f = 0; f < faces; ++f) {
+    if (!next_line(&line)) {
+      throw Error(path + ": its OFF header declares " + std::to_string(faces) +
+                  " faces, but only " + std::to_string(f) + " face lines follow the vertices");
+    }
+    size_t c = 0;
+    while (c < line.size() && (line[c] == ' ' || line[c] == '\t')) ++c;
+    unsigned long long size = 0;
+    while (c < line.size() && std::isdigit(static_cast<unsigned char>(line[c])) && size < 100) {
+      size = size * 10 + static_cast<unsigned long long>(line[c++] - '0');
+    }
+    if (size == 0 || size > 9) {
+      throw Error(path + ": OFF face " + std::to_string(f) + " has " +
+                  (size > 9 ? "more than 9" : "no") + " vertices (assimp reads 1 to 9)");
+    }
+  }
+}
+
 // OFF's header ("[ST][C][N][4][n]OFF", or none at all, then [dimensions]
 // vertices faces edges) is the same trap: assimp allocates its faces from the
 // count (10^8 faces declared by a 40-byte file: 7 s; 10^9: 16 GB). Refused
@@ -395,6 +485,7 @@ void CheckOffCounts(const std::string& path, const std::string& extension) {
                 std::to_string(faces) + " faces, which need at least 2 bytes each, but " +
                 std::to_string(data) + " bytes follow it");
   }
+  CheckOffFaces(path, vertices, faces);
 }
 
 // Collada's arrays, accessors and primitives carry a count="N" (and an
@@ -403,19 +494,33 @@ void CheckOffCounts(const std::string& path, const std::string& extension) {
 // Every such count is of things written in the file, each at least a byte,
 // so a tag whose count (times its stride) exceeds the file's size is refused.
 // Only for Collada: named .dae, or with a <COLLADA element near its start.
+// Its elements may nest at most kMaxColladaDepth deep (a skeleton's joints
+// are nodes in nodes: deeper than the other files mimic reads).
+constexpr int kMaxColladaDepth = 256;
 void CheckColladaCounts(const std::string& path, const std::string& extension) {
   std::ifstream in(path, std::ios::binary);
-  if (extension != ".dae") {
+  bool collada = extension == ".dae", xml = collada;
+  if (!collada) {
     std::string head(4096, '\0');
     in.read(head.data(), static_cast<std::streamsize>(head.size()));
     head.resize(static_cast<size_t>(in.gcount()));
     std::transform(head.begin(), head.end(), head.begin(),
                    [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
-    if (head.find("<collada") == std::string::npos) return;
+    collada = head.find("<collada") != std::string::npos;
+    // Assimp's other XML formats (X3D, AMF, 3MF's model, XGL) nest too.
+    const size_t first = head.find_first_not_of(" \t\r\n\xEF\xBB\xBF");
+    xml = collada || (first != std::string::npos && head[first] == '<');
+    if (!xml) return;
     in.clear();
     in.seekg(0);
   }
   const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  // Assimp recurses once per nested <node> (and its post-processing once per
+  // level of the node tree): 10,000 nested nodes in 377 kB overflowed the stack.
+  if (const std::string why = CheckXmlNesting(text, kMaxColladaDepth); !why.empty()) {
+    throw Error(path + ": " + why);
+  }
+  if (!collada) return;
   const unsigned long long size = text.size();
   // The number attribute NAME = "..." in TAG holds as pugixml (assimp's XML
   // reader) reads it: spaces, a sign, decimal or 0x hex. 1 when absent or
@@ -451,6 +556,7 @@ void CheckColladaCounts(const std::string& path, const std::string& extension) {
        begin = text.find('<', begin + 1)) {
     const size_t end = std::min(text.find('>', begin), text.size());
     const std::string_view tag(text.data() + begin, end - begin);
+    const size_t tag_at = begin;
     const unsigned long long count = attribute(tag, "count");
     const unsigned long long stride = attribute(tag, "stride");
     if (count > size || stride > size || count * stride > size) {
@@ -461,6 +567,38 @@ void CheckColladaCounts(const std::string& path, const std::string& extension) {
     }
     if (end == text.size()) break;
     begin = end;
+    // A primitive's index list, <p> (or a hole's, <h>): assimp reads numbers until
+    // the text ends, and a character that is neither a digit, a sign nor a space
+    // stops it for good; it appends a 0 for ever (found by fuzz_mesh: one byte 0xA8
+    // in ConcavePolygon.dae's <p> took 2.2 GB). Only those characters may be in one,
+    // and comments: anything else (an element, CDATA, an entity) is refused too.
+    const size_t name_end = tag.find_first_of(" \t\r\n/", 1);
+    const std::string_view name =
+        tag.substr(1, name_end == std::string_view::npos ? std::string_view::npos : name_end - 1);
+    if ((name != "p" && name != "h") || tag.back() == '/') continue;
+    for (size_t k = end + 1; k < text.size(); ++k) {
+      const char c = text[k];
+      if (text.compare(k, 4, "<!--") == 0) {
+        k = text.find("-->", k);
+        if (k == std::string::npos) break;
+        k += 2;
+        continue;
+      }
+      if (text.compare(k, 2, "</") == 0) break;
+      if (std::isdigit(static_cast<unsigned char>(c)) || c == '-' || c == '+' || c == ' ' ||
+          c == '\t' || c == '\r' || c == '\n' || c == '\f') {
+        continue;
+      }
+      char shown[8];
+      if (std::isprint(static_cast<unsigned char>(c))) {
+        std::snprintf(shown, sizeof shown, "'%c'", c);
+      } else {
+        std::snprintf(shown, sizeof shown, "0x%02x", static_cast<unsigned char>(c));
+      }
+      throw Error(path + ": the index list <" + std::string(name) + "> at byte " +
+                  std::to_string(tag_at) + " holds " + shown + " at byte " + std::to_string(k) +
+                  " (only numbers: assimp would read it for ever)");
+    }
   }
 }
 
@@ -519,7 +657,24 @@ TriangleMesh LoadMesh(const std::string& path) {
   // normals), where RepairNormals fixes just that one.
   const unsigned flags = aiProcess_Triangulate | aiProcess_JoinIdenticalVertices |
                          aiProcess_SortByPType | aiProcess_ValidateDataStructure;
-  const aiScene* scene = importer.ReadFile(path, flags);
+  // The importer alone first: a face with no vertex (a PLY face list of 0
+  // entries) made SortByPType read through a null index array (a SIGBUS, found
+  // by fuzz_mesh), so such faces are refused before the post-processing, which
+  // then gives what ReadFile with the flags gives (the same meshes, checked on
+  // assimp's samples and the bundled meshes).
+  const aiScene* scene = importer.ReadFile(path, 0);
+  if (scene != nullptr && scene->mRootNode != nullptr) {
+    for (unsigned m = 0; m < scene->mNumMeshes; ++m) {
+      const aiMesh* part = scene->mMeshes[m];
+      for (unsigned f = 0; f < part->mNumFaces; ++f) {
+        if (part->mFaces[f].mNumIndices == 0 || part->mFaces[f].mIndices == nullptr) {
+          throw Error(path + ": face " + std::to_string(f) + " of mesh " + std::to_string(m) +
+                      " has no vertices");
+        }
+      }
+    }
+    scene = importer.ApplyPostProcessing(flags);
+  }
   if (scene == nullptr || scene->mRootNode == nullptr) {
     throw Error(path + ": assimp cannot read it (" + OneLine(importer.GetErrorString()) + ")");
   }

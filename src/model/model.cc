@@ -108,6 +108,12 @@ Model LoadModel(const std::string& path) {
   const yaml::Node links = root["links"];
   const int count = links.Size();
   if (count == 0) links.Fail("needs at least one link");
+  // Before anything is allocated per link: resolving the parents takes
+  // count^2 steps and the depth-first order below recurses once per link of
+  // the deepest chain, which can be no deeper than the count.
+  if (count > kMaxModelLinks) {
+    links.Fail(std::to_string(count) + " links, more than " + std::to_string(kMaxModelLinks));
+  }
 
   // A 130-byte file asking for one capsule of 4096 x 4096 took 20 s and over
   // 2 GB; the whole model's primitives are kept to what a tracker can render.

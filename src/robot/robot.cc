@@ -13,6 +13,7 @@
 #include <tuple>
 #include <utility>
 
+#include "core/markup_checks.h"
 #include "core/text_format.h"
 #include "mimic/core/error.h"
 
@@ -44,6 +45,11 @@ urdf::ModelInterfaceSharedPtr ParseUrdf(const std::string& path) {
   std::stringstream text;
   text << in.rdbuf();
   if (!in || text.str().empty()) throw Error(path + ": cannot read it");
+  // TinyXML, under urdfdom, recurses once per element nesting: 100,000 levels
+  // in 700 kB overflowed the stack. A URDF nests 5 deep.
+  if (const std::string why = CheckXmlNesting(text.str()); !why.empty()) {
+    throw Error(path + ": " + why);
+  }
 
   // The output handler is global: one parse at a time swaps it.
   static std::mutex mutex;
@@ -225,6 +231,15 @@ Robot LoadRobot(const std::string& urdf_path, bool load_meshes) {
   robot.name = model->getName();
   const urdf::LinkConstSharedPtr root = model->getRoot();
   if (!root) throw Error(urdf_path + ": has no root link");
+  // Before the walk below, which recurses once per link of the deepest chain.
+  for (const auto& [what, count] :
+       {std::pair<const char*, size_t>{"links", model->links_.size()},
+        std::pair<const char*, size_t>{"joints", model->joints_.size()}}) {
+    if (count > static_cast<size_t>(kMaxRobotLinks)) {
+      throw Error(urdf_path + ": " + std::to_string(count) + " " + what + ", more than " +
+                  std::to_string(kMaxRobotLinks));
+    }
+  }
   robot.root_link = root->name;
 
   std::map<std::string, TriangleMesh> cache;  // R2's 20 fingers share 3 files

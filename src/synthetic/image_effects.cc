@@ -9,6 +9,7 @@
 #include <opencv2/videoio.hpp>
 #include <utility>
 
+#include "core/image_header.h"
 #include "core/text_format.h"
 #include "mimic/core/check.h"
 #include "mimic/core/error.h"
@@ -199,6 +200,10 @@ BackgroundVideo::BackgroundVideo(const std::string& path, cv::Size size)
   if (!std::filesystem::is_regular_file(path, ec)) throw Error(state_->Name() + ": no such file");
   cv::VideoCapture counter;
   state_->Open(&counter);
+  // Every frame is decoded (and resized); its size, from the stream's header, first.
+  const std::string large = CheckImageSize(std::llround(counter.get(cv::CAP_PROP_FRAME_WIDTH)),
+                                           std::llround(counter.get(cv::CAP_PROP_FRAME_HEIGHT)));
+  if (!large.empty()) throw Error(state_->Name() + ": its frames are " + large);
   try {
     while (counter.grab()) ++state_->count;
   } catch (const cv::Exception&) {

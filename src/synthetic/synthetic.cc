@@ -11,12 +11,16 @@
 #include <exception>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <mutex>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <set>
+#include <sstream>
 #include <thread>
+#include <vector>
 
+#include "core/image_header.h"
 #include "core/yaml_io.h"
 #include "mimic/core/check.h"
 #include "mimic/core/error.h"
@@ -121,7 +125,19 @@ cv::Mat ReadImage(const yaml::Node& field, const std::string& base_dir, cv::Size
   const std::string path = yaml::ResolvePath(base_dir, field.String());
   std::error_code ec;
   if (!fs::is_regular_file(path, ec)) field.Fail("no such image " + path);
-  cv::Mat image = cv::imread(path, cv::IMREAD_COLOR);
+  std::ifstream in(path, std::ios::binary);
+  const std::vector<unsigned char> bytes((std::istreambuf_iterator<char>(in)),
+                                         std::istreambuf_iterator<char>());
+  // Checked before the decoder allocates it whole, however small the result.
+  if (const std::string why = CheckImageHeader(bytes.data(), bytes.size()); !why.empty()) {
+    field.Fail(path + ": " + why);
+  }
+  cv::Mat image;
+  try {
+    image = cv::imdecode(bytes, cv::IMREAD_COLOR);
+  } catch (const cv::Exception&) {
+    image.release();
+  }
   if (image.empty()) field.Fail("cannot read the image " + path);
   if (!size.empty() && image.size() != size) {
     cv::resize(image, image, size, 0, 0, cv::INTER_AREA);
@@ -211,11 +227,6 @@ void ReadImageEffects(const yaml::Node& root, const std::string& base_dir, Scena
   }
 }
 
-void WriteCsvHeader(std::ofstream& out, const char* header, const std::string& path) {
-  if (!out) throw Error(path + ": cannot be written");
-  out << header << '\n';
-}
-
 // Renders and writes every frame, on as many threads as there are cores.
 // Each frame depends only on (scenario, seed, frame), so the files are the
 // same whatever the thread count.
@@ -234,8 +245,8 @@ void RenderFrames(const Scenario& scenario, const fs::path& frames_dir,
         const cv::Mat image = RenderScenarioFrame(scenario, renderer, k);
         char name[32];
         std::snprintf(name, sizeof name, "%06d.png", k);
-        const std::string path = (frames_dir / name).string();
-        if (!cv::imwrite(path, image, png_options)) throw Error(path + ": cannot be written");
+        // Every failed write reported, with its reason (a full disk), the partial file removed.
+        WriteImageFile((frames_dir / name).string(), image, png_options);
       }
     } catch (...) {
       std::lock_guard<std::mutex> lock(error_mutex);
@@ -590,39 +601,54 @@ GenerationReport GenerateSequence(const Scenario& scenario, const std::string& o
       meta.Close();
     }
 
-    const std::string joints_path = (temp / "ground_truth" / "joints.csv").string();
-    const std::string poses_path = (temp / "ground_truth" / "poses.csv").string();
-    const std::string motion_path = (temp / "ground_truth" / "motion.csv").string();
-    std::ofstream joints(joints_path), poses(poses_path), motion(motion_path);
-    // The columns it knows: no uncertainty columns (the tracker's).
-    WriteCsvHeader(joints, GroundTruthJointsHeader().c_str(), joints_path);
-    WriteCsvHeader(poses, CsvColumns("poses.csv"), poses_path);
-    WriteCsvHeader(motion, CsvColumns("motion.csv"), motion_path);
+    // The columns it knows: no uncertainty columns (the tracker's). Written a
+    // frame at a time, each write checked (a full disk names the file).
+    CsvFile joints((temp / "ground_truth" / "joints.csv").string(),
+                   GroundTruthJointsHeader().c_str());
+    CsvFile poses((temp / "ground_truth" / "poses.csv").string(), CsvColumns("poses.csv"));
+    CsvFile motion((temp / "ground_truth" / "motion.csv").string(), CsvColumns("motion.csv"));
+    auto append = [](CsvFile* file, const std::ostringstream& rows) {
+      std::string why;
+      if (!file->Append(rows.str(), &why))
+        throw Error(file->path() + ": cannot be written (" + why + ")");
+      file->Commit();
+    };
 
     ModelPose previous;
     for (int k = 0; k < scenario.frames; ++k) {
       const ModelPose pose = scenario.PoseAt(k);
+      std::ostringstream joint_rows, pose_rows, motion_rows;
       // Projected whatever the depth; the tracker's rows have NaN behind the camera.
       for (const JointPosition& j : track[k]) {
-        WriteJointRow(joints, k, j.name, j.position_in_cam,
+        WriteJointRow(joint_rows, k, j.name, j.position_in_cam,
                       scenario.camera.Project(j.position_in_cam));
       }
-      WritePoseRows(poses, k, model, pose);
+      WritePoseRows(pose_rows, k, model, pose);
       std::vector<LinkMotion> moved(model.links.size());  // frame 0: all zeros
       if (k > 0) {
         for (size_t l = 0; l < model.links.size(); ++l) {
           moved[l] = MotionBetween(previous.cam_from_link[l], pose.cam_from_link[l]);
         }
       }
-      WriteMotionRows(motion, k, model, moved);
+      WriteMotionRows(motion_rows, k, model, moved);
+      append(&joints, joint_rows);
+      append(&poses, pose_rows);
+      append(&motion, motion_rows);
       previous = pose;
     }
     RenderFrames(scenario, temp / "frames", cancel);
-    joints.close();
-    poses.close();
-    motion.close();
-    if (!joints || !poses || !motion) throw Error(output_dir + ": writing the ground truth failed");
     report.displacement = MeasureDisplacement(scenario.camera, track);
+  } catch (const Error& e) {
+    fs::remove_all(temp, ec);
+    // The file as it would have been named: the unfinished folder is gone.
+    std::string message = e.what();
+    const std::string partial = temp.string(), final_name = out.string();
+    for (size_t at = message.find(partial); at != std::string::npos;
+         at = message.find(partial, at + final_name.size())) {
+      message.replace(at, partial.size(), final_name);
+    }
+    if (message == "interrupted") throw;
+    throw Error(message + "; nothing written (the unfinished folder is removed)");
   } catch (...) {
     fs::remove_all(temp, ec);
     throw;

@@ -9,9 +9,13 @@
   goes on over every frame, and the failed sends are counted and reported.
 - The disk fills (a file-size limit, RLIMIT_FSIZE as `ulimit -f` sets it, stands in):
   one line naming the file that could not be written and the last frame the output
-  holds, exit 1, and every CSV file complete, all ending at that frame.
+  holds, exit 1, and every CSV file complete, all ending at that frame. An overlay video
+  cut short is named with the frames it holds. mimic-synth: one line naming the file,
+  exit 1, no unfinished folder left (a sequence it would replace kept); mimic-robot: one
+  line naming its video (and the frames it holds) or the image, exit 1.
 """
 
+import math
 import os
 import re
 import resource
@@ -237,3 +241,136 @@ def test_full_disk_before_the_first_row(given):
     assert result.stderr == (f"{ERROR_PREFIX}{out}/joints.csv: cannot be written "
                              "(File too large)\n"), result.stderr
     assert read_text(os.path.join(out, "joints.csv")) == ""
+
+
+# ---- a full disk: mimic-track's overlay video, mimic-synth, mimic-robot -------
+
+def test_full_disk_overlay_video_is_checked_and_named(given):
+    """cv::VideoWriter reports no failed write: the video is checked when the run ends. The
+    limit (per file) leaves room for every CSV row and for only part of the video."""
+    out = os.path.join(given.tmp, "out")
+    video = os.path.join(out, "overlay.avi")
+    frames = 120
+    result = run(given.track, given.seq, "-o", out, "--overlay", video, "--quiet",
+                 "--max-frames", str(frames), preexec_fn=limit_file_size(1 << 20),
+                 timeout=TIMEOUT_S)
+    assert result.returncode == EXIT_BAD, output(result)
+    match = re.fullmatch(rf"{ERROR_PREFIX}{re.escape(video)}: cannot be written in full: it holds "
+                         rf"(\d+) of the {frames} frames written \(the disk is full, or a write "
+                         r"failed\)\n", result.stderr)
+    assert match, result.stderr
+    held = int(match[1])
+    assert 0 < held < frames
+    assert os.path.getsize(video) <= 1 << 20
+    # Every CSV file holds every frame.
+    assert assert_complete(out) == list(range(frames))
+
+
+def test_full_disk_csv_and_overlay_video_both_named(given):
+    """A CSV file that cannot be written ends the run; the video, cut short before it, is
+    named too, each in its own line."""
+    out = os.path.join(given.tmp, "out")
+    video = os.path.join(out, "overlay.avi")
+    result = run(given.track, given.seq, "-o", out, "--overlay", video, "--quiet",
+                 preexec_fn=limit_file_size(40 * 1024), timeout=TIMEOUT_S)
+    assert result.returncode == EXIT_BAD, output(result)
+    lines = result.stderr.splitlines()
+    assert len(lines) == 2, result.stderr
+    match = re.fullmatch(rf"{ERROR_PREFIX}{re.escape(out)}/joints\.csv: cannot be written "
+                         r"\(File too large\); the output ends at frame (\d+)", lines[0])
+    assert match, result.stderr
+    last = int(match[1])
+    assert re.fullmatch(rf"{ERROR_PREFIX}{re.escape(video)}: cannot be written in full: it holds "
+                        rf"\d+ of the {last + 1} frames written .*", lines[1]), result.stderr
+    assert assert_complete(out) == list(range(last + 1))
+
+
+@pytest.fixture
+def synth(mimic_synth, tmp_path):
+    """Runs mimic-synth on seed_arm under a file-size limit (None: none)."""
+    def synth(out, frames, limit=None):
+        return run(mimic_synth, "seed_arm", "-o", out, "--frames", str(frames), "--quiet",
+                   preexec_fn=limit_file_size(limit) if limit else None, timeout=TIMEOUT_S)
+    return synth
+
+
+def assert_nothing_left_over(out):
+    parent, name = os.path.split(out)
+    assert [f for f in os.listdir(parent) if f.startswith(name + ".")] == []
+
+
+@pytest.mark.parametrize("what, frames, limit_kb, file_pattern", [
+    # 200 frames of ground truth (about 40 kB in joints.csv) over 16 kB
+    ("ground truth", 200, 16, r"ground_truth/joints\.csv"),
+    # every CSV file fits, a frame (a PNG of about 530 kB) does not
+    ("frames", 12, 300, r"frames/0000\d\d\.png"),
+])
+def test_full_disk_synth_names_the_file_and_leaves_no_partial_folder(synth, tmp_path, what, frames,
+                                                                     limit_kb, file_pattern):
+    out = os.path.join(str(tmp_path), "seq")
+    result = synth(out, frames, limit_kb * 1024)
+    assert result.returncode == 1, output(result)  # not killed by SIGXFSZ
+    assert re.fullmatch(rf"mimic-synth: error: {re.escape(out)}/{file_pattern}: cannot be written "
+                        r"\(File too large\); nothing written \(the unfinished folder is "
+                        r"removed\)\n", result.stderr), result.stderr
+    assert not os.path.exists(out)
+    assert_nothing_left_over(out)
+
+
+def test_full_disk_synth_keeps_the_sequence_it_would_replace(synth, tmp_path):
+    out = os.path.join(str(tmp_path), "seq")
+    assert synth(out, 3).returncode == 0
+    before = sorted(os.listdir(os.path.join(out, "frames")))
+    result = synth(out, 12, 300 * 1024)
+    assert result.returncode == 1, output(result)
+    assert sorted(os.listdir(os.path.join(out, "frames"))) == before == [
+        "000000.png", "000001.png", "000002.png"]
+    assert_complete_csvs(os.path.join(out, "ground_truth"), ["joints.csv", "poses.csv",
+                                                              "motion.csv"])
+    assert_nothing_left_over(out)
+
+
+MINI_ARM_JOINTS = ("right/shoulder_roll", "right/shoulder_pitch", "right/shoulder_yaw",
+                   "right/elbow", "right/wrist_roll", "right/wrist_pitch", "right/wrist_yaw")
+
+
+@pytest.fixture
+def robot_joints(tmp_path):
+    """A robot_joints.csv of 60 postures of mini_arm."""
+    path = os.path.join(str(tmp_path), "robot_joints.csv")
+    with open(path, "w", encoding="utf-8") as stream:
+        stream.write("frame,joint,angle\n")
+        for k in range(60):
+            for i, joint in enumerate(MINI_ARM_JOINTS):
+                stream.write(f"{k},{joint},{0.5 * math.sin(k / 10 + i):.6f}\n")
+    return path
+
+
+def robot_under_limit(given, mimic_robot, robot_joints, out, limit):
+    return run(mimic_robot, "--robot", given.urdf, "--csv", robot_joints, "-o", out,
+               preexec_fn=limit_file_size(limit), timeout=TIMEOUT_S)
+
+
+@pytest.mark.parametrize("name", ["robot.avi", "robot.mp4"])
+def test_full_disk_robot_video_names_the_file_and_the_frames_it_holds(given, mimic_robot,
+                                                                      robot_joints, name):
+    video = os.path.join(given.tmp, name)
+    result = robot_under_limit(given, mimic_robot, robot_joints, video, 300 * 1024)
+    assert result.returncode == 1, output(result)  # not killed by SIGXFSZ
+    match = re.fullmatch(rf"mimic-robot: error: {re.escape(video)}: cannot be written in full: it "
+                         r"holds (\d+) of the 60 frames written \(the disk is full, or a write "
+                         r"failed\)\n", result.stderr)
+    assert match, result.stderr
+    held = int(match[1])
+    # MJPEG in AVI keeps the frames before the limit; an MP4 without its index (written
+    # last) holds none.
+    assert (0 < held < 60) if name.endswith(".avi") else held == 0, held
+
+
+def test_full_disk_robot_folder_keeps_no_partial_image(given, mimic_robot, robot_joints):
+    folder = os.path.join(given.tmp, "views") + "/"
+    result = robot_under_limit(given, mimic_robot, robot_joints, folder, 10 * 1024)
+    assert result.returncode == 1, output(result)
+    assert result.stderr == (f"mimic-robot: error: {folder}000000.png: cannot be written (File "
+                             "too large); the folder holds its first 0 frames\n"), result.stderr
+    assert os.listdir(folder) == []

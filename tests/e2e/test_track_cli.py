@@ -13,6 +13,7 @@ import signal
 import subprocess
 import time
 
+import cv2
 import numpy as np
 import pytest
 
@@ -289,6 +290,37 @@ class TrackCliTest:
         joints = tables["joints"]
         for joint, positions in joints.positions.items():
             np.testing.assert_array_equal(positions[5], positions[4], joint)
+        self.assert_accurate(tables, [k for k in range(FRAMES) if k != 5])
+
+    # ---- frames not all one size ---------------------------------------------
+
+    def resized_copy(self, frame):
+        """A copy of the sequence whose frame FRAME is half the size of the others."""
+        copy = os.path.join(self.case_dir(), "seed_arm")
+        shutil.copytree(self.seq, copy)
+        path = os.path.join(copy, "frames", f"{frame:06d}.png")
+        image = cv2.imread(path)
+        assert cv2.imwrite(path, cv2.resize(image, (image.shape[1] // 2, image.shape[0] // 2)))
+        return copy
+
+    def test_first_frame_of_another_size_is_refused(self):
+        copy = self.resized_copy(0)
+        result = self.run(copy, "-o", os.path.join(self.case_dir(), "out"), "--quiet")
+        assert_one_line_error(result, PROGRAM, "000000.png: 320x240 differs from "
+                              f"{os.path.join(copy, 'camera.yaml')}: 640x480")
+        assert not os.path.exists(os.path.join(self.case_dir(), "out", "joints.csv"))
+
+    def test_later_frame_of_another_size_is_skipped_and_said(self):
+        copy = self.resized_copy(5)
+        out = os.path.join(self.case_dir(), "out")
+        result = self.run(copy, "-o", out, "--quiet")
+        self.assert_succeeded(result)
+        # One line on stderr, also with --quiet, naming the frame and both sizes.
+        wrong = f"000005.png: 320x240 differs from {os.path.join(copy, 'camera.yaml')}: 640x480"
+        assert result.stderr == f"mimic-track: skipped: {wrong}\n", result.stderr
+        tables = self.assert_tracked(out, statuses={5: "skipped"})
+        messages = dict(zip(tables["stats"].frames.tolist(), tables["stats"]["message"]))
+        assert messages[5] == wrong.replace(",", ";")
         self.assert_accurate(tables, [k for k in range(FRAMES) if k != 5])
 
     # ---- interruption --------------------------------------------------------

@@ -32,3 +32,13 @@ foreach(entry IN LISTS mimic_fuzz_targets)
             MIMIC_FUZZ_WORK=${CMAKE_BINARY_DIR}/fuzz ${MIMIC_FUZZ_RUN} ${name} 600
     DEPENDS fuzz_${name} USES_TERMINAL)
 endforeach()
+
+# cmake --build BUILD --target fuzzers: the fuzzers and only what they link (not the apps, the
+# commands, the windows or calibration), as CI builds them.
+set(mimic_fuzzers)
+foreach(entry IN LISTS mimic_fuzz_targets)
+  string(REPLACE ":" ";" parts ${entry})
+  list(GET parts 0 name)
+  list(APPEND mimic_fuzzers fuzz_${name})
+endforeach()
+add_custom_target(fuzzers DEPENDS ${mimic_fuzzers})

@@ -111,7 +111,9 @@ echo "fuzz_$target: executions ${executions:-0}, coverage ${coverage:-?} edges,"
 after=$(ls "$dir/findings" | wc -l)
 if [[ $status -ne 0 || $after -gt $before ]]; then
   echo "fuzz_$target: FINDINGS:"
-  ls -t "$dir/findings" | head -n $((after - before)) | sed "s|^|  $dir/findings/|"
+  # The inputs libFuzzer wrote (one already in findings/ is rewritten in place, so
+  # counting the folder's files would miss it).
+  sed -n 's/^.*Test unit written to \(.*\)$/  \1/p' "$log"
   grep -m 3 -E '^(==[0-9]+==ERROR|FINDING|SUMMARY|.*runtime error)' "$log" | sed 's/^/  /' || true
   exit 1
 fi

@@ -119,14 +119,33 @@ std::vector<std::pair<int, std::map<std::string, double>>> ReadRobotJoints(const
 cv::Mat DrawOverlay(const cv::Mat& frame, const Model& model, const Camera& camera,
                     const ModelPose& pose, const std::string& caption);
 
+// Writes IMAGE to PATH, encoded as its extension says (cv::imencode with
+// PARAMS; PNG without one), with write() calls whose failure is reported:
+// throws mimic::Error "PATH: cannot be written (File too large)" (EFBIG past a
+// file-size limit with SIGXFSZ ignored, ENOSPC on a full disk) and removes
+// the partial file.
+void WriteImageFile(const std::string& path, const cv::Mat& image,
+                    const std::vector<int>& params = {});
+
 // Writes overlay frames to a video file (by its extension, through OpenCV's
 // FFmpeg backend: .avi, .mp4, .mkv) or, for a path ending in '/' or without
 // an extension, to an image folder of PNGs.
+//
+// A full disk: a PNG that cannot be written throws from Write() (the file
+// named, the partial one removed, and how many frames the folder holds).
+// cv::VideoWriter reports no failed write, so the video is checked when it
+// ends: Close() counts the whole frames the file holds (demuxing, not
+// decoding: milliseconds) and throws when they are fewer than were written,
+// naming the file and both counts.
 class OverlayWriter {
  public:
   OverlayWriter(const std::string& path, cv::Size size, double fps);
-  ~OverlayWriter();
+  ~OverlayWriter();  // ends a video without checking it
   void Write(const cv::Mat& image);
+  void Close();
+  // Close() without throwing: "" or its message. Once: later calls return "".
+  std::string Finish();
+  int frames_written() const { return count_; }
 
  private:
   struct Video;
@@ -134,6 +153,7 @@ class OverlayWriter {
   std::string folder_;
   std::unique_ptr<Video> video_;
   int count_ = 0;
+  bool closed_ = false;
 };
 
 }  // namespace mimic

@@ -56,10 +56,14 @@ struct LinkDimensions {
   double radius_distal = 0;
 };
 
+// The most links a model file may have (an arm has 3 or 4, a whole body
+// about 20): a chain can be no deeper.
+constexpr int kMaxModelLinks = 256;
+
 // Reads a model file (YAML, see README "Model file"). Mesh file paths are
 // relative to the model file. Throws mimic::Error naming the file and field
 // for an unknown parent, a cycle, a zero-length link, a missing mesh file,
-// duplicate names and malformed values.
+// duplicate names, more than kMaxModelLinks links and malformed values.
 Model LoadModel(const std::string& path);
 // Writes a model file that LoadModel reads back to the same model.
 void SaveModel(const Model& model, const std::string& path);

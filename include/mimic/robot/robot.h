@@ -53,10 +53,15 @@ struct Robot {
   int JointIndex(const std::string& name) const;  // -1 when absent
 };
 
+// The most links (and joints) a URDF may have: Robonaut 2 has 91.
+constexpr int kMaxRobotLinks = 256;
+
 // Reads a URDF. `package://PKG/path` mesh names resolve to `<urdf folder>/path`
 // (the layout of data/robots/r2), relative names to the URDF's folder.
 // Meshes are loaded with LoadMesh unless `load_meshes` is false. Throws
-// mimic::Error naming the file (and joint or link) when it is missing or malformed.
+// mimic::Error naming the file (and joint or link) when it is missing or
+// malformed, nests XML elements more than 64 deep, or has more than
+// kMaxRobotLinks links or joints.
 Robot LoadRobot(const std::string& urdf_path, bool load_meshes = true);
 
 // base_from_link for every link, in the root link's frame.

@@ -89,7 +89,7 @@ class Ros2JointStateSubscriber {
   struct Dds;
   std::string url_;
   std::unique_ptr<Dds> dds_;
-  uint64_t received_ = 0;
+  [[maybe_unused]] uint64_t received_ = 0;  // unused without DDS (ros2_absent.cc)
 };
 
 }  // namespace mimic

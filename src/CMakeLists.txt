@@ -55,7 +55,7 @@ mimic_module(model
   PRIVATE assimp::assimp opencv_imgproc Threads::Threads)
 
 mimic_module(tracking
-  SOURCES tracking/image_pyramid.cc tracking/initialize.cc tracking/observation_points.cc
+  SOURCES tracking/image_pyramid.cc tracking/initialize.cc tracking/observation_points.cc tracking/motion_blur.cc
           tracking/joint_uncertainty.cc tracking/keypoint_map.cc tracking/ml_estimator.cc
           tracking/tracker.cc
   PUBLIC mimic_core mimic_model

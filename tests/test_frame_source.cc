@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <filesystem>
@@ -136,6 +137,27 @@ TEST(FrameSource, BadFpsInSequenceYamlNamesFileAndField) {
       ADD_FAILURE() << "fps " << fps << " accepted";
     } catch (const Error& e) {
       EXPECT_NE(std::string(e.what()).find((dir / "sequence.yaml").string() + ": fps"),
+                std::string::npos)
+          << e.what();
+    }
+  }
+}
+
+TEST(FrameSource, SequenceFolderStatesItsExposureWhenSequenceYamlHasOne) {
+  const fs::path dir = TestDir() / "seq";
+  MakeSequenceFolder(dir, 1);
+  EXPECT_TRUE(std::isnan(OpenFrameSource(dir.string())->Exposure()));  // no sequence.yaml
+  WriteFile(dir / "sequence.yaml", "%YAML:1.0\n---\nfps: 30\n");
+  EXPECT_TRUE(std::isnan(OpenFrameSource(dir.string())->Exposure()));
+  WriteFile(dir / "sequence.yaml", "%YAML:1.0\n---\nfps: 30\nexposure: 0.5\n");
+  EXPECT_EQ(OpenFrameSource(dir.string())->Exposure(), 0.5);
+  for (const std::string exposure : {"-0.1", "1.5", "abc"}) {
+    WriteFile(dir / "sequence.yaml", "%YAML:1.0\n---\nexposure: " + exposure + "\n");
+    try {
+      OpenFrameSource(dir.string());
+      ADD_FAILURE() << "exposure " << exposure << " accepted";
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find((dir / "sequence.yaml").string() + ": exposure"),
                 std::string::npos)
           << e.what();
     }

@@ -449,5 +449,69 @@ TEST(KeepTrack, TheArmElsewhereAfterAGapIsFoundByItsKeypoints) {
   }
 }
 
+// ---- 7. Motion blur --------------------------------------------------------------
+
+// seed_arm twice as fast, every frame exposed for half the frame interval
+// (16 renders averaged, a pixel or less apart; the benchmark's shutter):
+// each point's path over the exposure is half its motion in a frame, up to
+// 7.7 px at the wrist (15.4 px per frame at the start), the first frame's
+// blurred too.
+constexpr int kBlurredFrames = 40;
+
+Scenario BlurredFastSeedArm() {
+  Scenario s = SeedArm();
+  for (Oscillation& o : s.trajectory.oscillations) o.period /= 2;
+  s.motion_blur.samples = 16;
+  s.motion_blur.shutter = 0.5;
+  s.frames = kBlurredFrames + 1;
+  return s;
+}
+
+struct BlurredRun {
+  int ok = 0;
+  double worst = 0, mean_error = 0, mean_residual = 0;  // metres, metres, grey levels
+};
+
+BlurredRun TrackBlurred(const Scenario& s, double exposure) {
+  const std::vector<std::vector<JointPosition>> truth = ScenarioJointTrack(s);
+  const Renderer renderer(s.camera, s.render);
+  TrackerOptions options;
+  options.exposure = exposure;
+  Tracker tracker(s.model, s.camera, options);
+  tracker.Initialise(ToGrey(RenderScenarioFrame(s, renderer, 0)), TrueInit(s), 0);
+  BlurredRun run;
+  for (int k = 1; k < s.frames; ++k) {
+    const FrameEstimate e =
+        tracker.Track(ToGrey(RenderScenarioFrame(s, renderer, k)), k, k / s.fps);
+    run.ok += e.status == TrackStatus::kOk;
+    const double error = MaxJointError(e, truth[k]);
+    run.worst = std::max(run.worst, error);
+    run.mean_error += error / (s.frames - 1);
+    run.mean_residual += e.residual_rms / (s.frames - 1);
+  }
+  return run;
+}
+
+TEST(KeepTrack, MotionBlurWithAKnownExposureIsModelled) {
+  const Scenario s = BlurredFastSeedArm();
+  const BlurredRun blur = TrackBlurred(s, 0.5), sharp = TrackBlurred(s, 0);
+  RecordProperty("ok_frames", blur.ok);
+  RecordProperty("max_joint_error_mm", Mm(blur.worst));
+  RecordProperty("mean_joint_error_mm", Mm(blur.mean_error));
+  RecordProperty("mean_residual", std::to_string(blur.mean_residual));
+  RecordProperty("sharp_model_ok_frames", sharp.ok);
+  RecordProperty("sharp_model_mean_joint_error_mm", Mm(sharp.mean_error));
+  RecordProperty("sharp_model_mean_residual", std::to_string(sharp.mean_residual));
+  // Measured: every frame ok, 1.34 mm mean (2.47 at most); the residual
+  // 1.56 grey levels on average, 1.0 to 1.1 once the points are taken again
+  // from a sharper frame (frame 20), where the camera noise of two images
+  // alone gives 1.4. Comparing sharp references with blurred frames, the
+  // residual is twice that (3.12), growing with the blur.
+  EXPECT_EQ(blur.ok, kBlurredFrames);
+  EXPECT_LT(blur.mean_error, 2e-3);
+  EXPECT_LT(blur.mean_residual, 2.0);
+  EXPECT_GT(sharp.mean_residual, 1.5 * blur.mean_residual);
+}
+
 }  // namespace
 }  // namespace mimic

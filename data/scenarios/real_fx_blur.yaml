@@ -26,4 +26,4 @@ motion:
   time_scale: 0.5
   unit_scale: 0.056444
 camera_placement: { mode: arm_plane, arm_pixels: 250, margin_pixels: 10 }
-motion_blur: { samples: 5, shutter: 0.5 }  # a 180-degree shutter
+motion_blur: { samples: 16, shutter: 0.5 }  # a 180-degree shutter

@@ -28,6 +28,6 @@ motion:
 camera_placement: { mode: arm_plane, arm_pixels: 250, margin_pixels: 10 }
 illumination: { gain: [0.8, 1.2], offset: [-10, 10] }  # drifts over the clip
 shading: { ambient: 0.3 }  # Lambert, light at the camera
-motion_blur: { samples: 5, shutter: 0.5 }  # a 180-degree shutter
+motion_blur: { samples: 16, shutter: 0.5 }  # a 180-degree shutter
 # A moving background: opencv-doc's video of people walking.
 background_video: /usr/share/doc/opencv-doc/examples/data/vtest.avi

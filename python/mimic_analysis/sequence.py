@@ -337,6 +337,10 @@ def check_sequence(directory: str, expect_frames: Optional[int] = None,
             report.fail(f"{path}: frame_pattern: '{pattern}', expected '{FRAME_PATTERN}'")
         for key in ("name", "fps", "noise_sigma", "seed"):
             yaml_scalar(data, key, path)
+        if "exposure" in data:  # the tracker's motion blur; older sequences have none
+            exposure = float(yaml_scalar(data, "exposure", path))
+            if not 0 <= exposure <= 1:
+                report.fail(f"{path}: exposure: {exposure}, must be in [0, 1]")
     except (CheckFailed, yaml_files.YamlError, OSError) as error:
         report.fail(str(error))
     if expect_frames is not None and frames is not None and frames != expect_frames:

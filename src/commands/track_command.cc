@@ -145,6 +145,12 @@ int RunTrackCommand(int argc, char** argv, const CameraHooks& given_hooks) {
                  "likelihood)")
       ->type_name("K")
       ->check(commands::NumberIn(0, 1e6));
+  app.add_option("--exposure", o.exposure,
+                 "the camera's exposure, a fraction of the frame interval (0.5: a 180-degree "
+                 "shutter), for motion blur in the likelihood (default: a sequence folder's "
+                 "sequence.yaml exposure, else 0: sharp frames)")
+      ->type_name("F")
+      ->check(commands::NumberIn(0, 1));
   app.add_option("--smoothing", t.smoothing_sigma,
                  "Gaussian blur of every frame before comparing, pixels (default 0.7; 0 = off)")
       ->type_name("S")

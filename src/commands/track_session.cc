@@ -13,6 +13,7 @@
 #include <string>
 #include <utility>
 
+#include "core/text_format.h"
 #include "mimic/core/error.h"
 #include "mimic/core/timing.h"
 #include "mimic/io/frame_source.h"
@@ -216,6 +217,8 @@ bool TrackSessionOptions::IsValid(std::string* why) const {
     problem = "the camera's width, height, fps and camera_timeout must be positive";
   } else if (!tracker.IsValid(&problem)) {
     problem = "tracker: " + problem;
+  } else if (exposure && !(*exposure >= 0 && *exposure <= 1)) {
+    problem = "exposure must be in [0, 1] of the frame interval, got " + FormatNumber(*exposure);
   }
 #if !MIMIC_WITH_ROBOT
   if (problem.empty() && !robot.empty())
@@ -335,7 +338,13 @@ TrackExit TrackSession::Run() {
     }
     if (std::isnan(frame.capture_time)) frame.capture_time = MonotonicNow();
 
-    Tracker tracker(model, camera, args.tracker);
+    TrackerOptions options = args.tracker;
+    if (args.exposure) {
+      options.exposure = *args.exposure;
+    } else if (std::isfinite(source->Exposure())) {
+      options.exposure = source->Exposure();
+    }
+    Tracker tracker(model, camera, options);
     if (args.init_click && !ClickJoints(Shown(frame), tracker.model(), camera, &init, stop_)) {
       std::fprintf(stderr, "mimic-track: initialisation cancelled; nothing written\n");
       return stop_ ? TrackExit::kInterrupted : TrackExit::kBadInput;

@@ -241,8 +241,12 @@ bool DecodeImageFile(const std::string& path, cv::Mat* grey, cv::Mat* color, std
 // Image files, from a folder or a pattern, one frame each.
 class ImageListSource : public FrameSource {
  public:
-  ImageListSource(std::vector<std::string> paths, double fps, std::string description)
-      : paths_(std::move(paths)), fps_(fps), description_(std::move(description)) {}
+  ImageListSource(std::vector<std::string> paths, double fps, std::string description,
+                  double exposure = NAN)
+      : paths_(std::move(paths)),
+        fps_(fps),
+        description_(std::move(description)),
+        exposure_(exposure) {}
 
   FrameStatus Next(Frame* frame, std::string* error) override {
     if (next_ >= paths_.size()) return FrameStatus::kEnd;
@@ -263,11 +267,13 @@ class ImageListSource : public FrameSource {
   int FrameCount() const override { return static_cast<int>(paths_.size()); }
   double Fps() const override { return fps_; }
   std::string Description() const override { return description_; }
+  double Exposure() const override { return exposure_; }
 
  private:
   std::vector<std::string> paths_;
   double fps_;
   std::string description_;
+  double exposure_;
   size_t next_ = 0;
 };
 
@@ -341,18 +347,24 @@ class VideoSource : public FrameSource {
 std::unique_ptr<FrameSource> OpenSequenceFolder(const std::string& dir, double fps) {
   const std::string meta_path = (fs::path(dir) / "sequence.yaml").string();
   std::error_code ec;
+  double exposure = NAN;
   if (fs::exists(meta_path, ec)) {
     const cv::FileStorage storage = yaml::OpenForRead(meta_path);
-    const yaml::Node node = yaml::Root(storage, meta_path)["fps"];
-    if (node.Exists()) {
+    const yaml::Node root = yaml::Root(storage, meta_path);
+    if (const yaml::Node node = root["fps"]; node.Exists()) {
       fps = node.Double();
       if (fps <= 0) node.Fail("expected a positive number");
+    }
+    if (const yaml::Node node = root["exposure"]; node.Exists()) {
+      exposure = node.Double();
+      if (!(exposure >= 0 && exposure <= 1))
+        node.Fail("expected a fraction of the frame interval, in [0, 1]");
     }
   }
   std::vector<std::string> paths = ListImages((fs::path(dir) / "frames").string());
   const std::string description = "sequence folder " + dir + " (" + std::to_string(paths.size()) +
                                   " frames, " + FormatNumber(fps) + " fps)";
-  return std::make_unique<ImageListSource>(std::move(paths), fps, description);
+  return std::make_unique<ImageListSource>(std::move(paths), fps, description, exposure);
 }
 
 std::unique_ptr<FrameSource> OpenPattern(const std::string& text, double fps) {

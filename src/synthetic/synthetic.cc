@@ -583,9 +583,11 @@ GenerationReport GenerateSequence(const Scenario& scenario, const std::string& o
     SaveInit(init, (temp / "init.yaml").string());
     {
       yaml::Writer meta((temp / "sequence.yaml").string());
+      // The exposure the tracker models motion blur with (a camera's shutter).
+      const double exposure = scenario.motion_blur.Active() ? scenario.motion_blur.shutter : 0.0;
       meta.fs() << "name" << scenario.name << "frames" << scenario.frames << "fps" << scenario.fps
-                << "noise_sigma" << scenario.noise_sigma << "seed" << int(scenario.seed) << "color"
-                << int(scenario.color) << "frame_pattern"
+                << "exposure" << exposure << "noise_sigma" << scenario.noise_sigma << "seed"
+                << int(scenario.seed) << "color" << int(scenario.color) << "frame_pattern"
                 << "frames/%06d.png";
       meta.Close();
     }

@@ -129,9 +129,9 @@ class LinkCostFunction : public ceres::CostFunction {
       if (ProjectWithJacobian(camera_, moved, &pixel, &d_pixel) &&
           camera_.Contains(pixel, -kBorder)) {
         double value, d_row, d_col;
-        image_.Evaluate(pixel.y(), pixel.x(), &value, &d_row, &d_col);
+        SampleAlong(pixel, points_[i].frame_path, &value, &d_row, &d_col);
         const double weight = inverse_sigma_[i];
-        const double reference = points_[i].source->intensity[level_];
+        const double reference = points_[i].ReferenceIntensity(level_);
         double shading = 1;  // (1 + light . s) / (1 + light . s_0)
         if (shading_) {
           const Eigen::Vector3d& s0 = points_[i].source->reference_lighting;
@@ -188,6 +188,32 @@ class LinkCostFunction : public ceres::CostFunction {
   }
 
  private:
+  // The frame's mean intensity and gradient along PATH (level-0 pixels)
+  // centred on PIXEL, a sample a pixel or less apart; at PIXEL alone when
+  // the path is under half a pixel at this level.
+  void SampleAlong(const Eigen::Vector2d& pixel, const Eigen::Vector2d& path, double* value,
+                   double* d_row, double* d_col) const {
+    const Eigen::Vector2d step = path / double(1 << level_);
+    const double length = step.norm();
+    if (!(length >= 0.5)) {
+      image_.Evaluate(pixel.y(), pixel.x(), value, d_row, d_col);
+      return;
+    }
+    const int samples = int(std::ceil(length)) + 1;
+    *value = *d_row = *d_col = 0;
+    for (int s = 0; s < samples; ++s) {
+      const Eigen::Vector2d at = pixel + (double(s) / (samples - 1) - 0.5) * step;
+      double v, dr, dc;
+      image_.Evaluate(at.y(), at.x(), &v, &dr, &dc);
+      *value += v;
+      *d_row += dr;
+      *d_col += dc;
+    }
+    *value /= samples;
+    *d_row /= samples;
+    *d_col /= samples;
+  }
+
   ImageGrid grid_;
   ImageInterpolator image_;
   const Camera& camera_;

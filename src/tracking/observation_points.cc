@@ -110,6 +110,7 @@ std::vector<ObservationPoint> SelectObservationPoints(const Model& model, const 
     int x, y;
   };
   std::vector<ObservationPoint> points;
+  const auto reference = std::make_shared<const ReferenceFrame>(ReferenceFrame{first, pose, {}});
   const int m = options.silhouette_margin;
   for (size_t l = 0; l < model.links.size(); ++l) {
     // Where to look: the interior of the link, every pixel within the margin
@@ -163,6 +164,7 @@ std::vector<ObservationPoint> SelectObservationPoints(const Model& model, const 
       p.point_in_link = in_link;
       p.normal_in_link = normal;
       p.reference_lighting = LightingBasis(in_cam, normal_in_cam);
+      p.reference = reference;
       for (int level = 0; level < first.levels(); ++level) {
         const Eigen::Vector2d px = first.camera(level).Project(in_cam);
         p.intensity.push_back(SampleBilinear(first.image(level), px));

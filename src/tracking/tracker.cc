@@ -22,6 +22,16 @@ std::string WrongFrame(const cv::Mat& grey, const Camera& camera) {
 constexpr int kSearchIterations = 8;
 constexpr int kSearchPoints = 400;
 constexpr double kFirstTypicalResidual = 3;  // sigma_n; see Initialise
+// While lost, the prediction goes on with the last good motion for at most
+// this many frames (Predict).
+constexpr int kMaxExtrapolation = 10;
+// A link's points are taken again from a frame whose blur path is this much
+// shorter than its reference's: kSharperRatio x + kSharperMargin pixels.
+constexpr double kSharperRatio = 2;
+constexpr double kSharperMargin = 2;
+// The blur is taken again from the estimated motion when its path over the
+// exposure differs from the predicted one's by more than this, pixels.
+constexpr double kBlurPolish = 0.2;
 
 const TrackerOptions& Valid(const TrackerOptions& options) {
   std::string why;
@@ -49,9 +59,9 @@ bool TrackerOptions::IsValid(std::string* why) const {
     problem = "points." + problem;
   } else if (!estimator.IsValid(&problem)) {
     problem = "estimator." + problem;
-  } else if (pyramid_levels < 1 || pyramid_levels > 6) {
+  } else if (pyramid_levels < 1 || pyramid_levels > kMaxPyramidLevels) {
     problem = "pyramid_levels must be in [1, 6], got " + std::to_string(pyramid_levels);
-  } else if (max_pyramid_levels < pyramid_levels || max_pyramid_levels > 6) {
+  } else if (max_pyramid_levels < pyramid_levels || max_pyramid_levels > kMaxPyramidLevels) {
     problem = "max_pyramid_levels must be in [pyramid_levels, 6] = [" +
               std::to_string(pyramid_levels) + ", 6], got " + std::to_string(max_pyramid_levels);
   } else if (!(level_basin_px > 0)) {
@@ -60,6 +70,8 @@ bool TrackerOptions::IsValid(std::string* why) const {
   } else if (!(retry_residual_rms > 0)) {
     problem = "retry_residual_rms must be a positive number of grey levels, got " +
               FormatNumber(retry_residual_rms);
+  } else if (!(exposure >= 0 && exposure <= 1)) {
+    problem = "exposure must be in [0, 1] of the frame interval, got " + FormatNumber(exposure);
   } else if (!(smoothing_sigma >= 0 && smoothing_sigma <= 10)) {
     problem = "smoothing_sigma must be in [0, 10] px, got " + FormatNumber(smoothing_sigma);
   } else if (min_points < 3) {
@@ -168,6 +180,7 @@ FrameEstimate Tracker::Initialise(const cv::Mat& grey, const InitData& init, dou
     }
   }
   given_points_ = count;
+  awaiting_motion_ = points_.front().reference;  // the next frame tells its blur
   given_rotation_.clear();
   for (const Rigid3d& p : pose_.cam_from_link) given_rotation_.push_back(p.rotation);
   texture_ = ProjectTexture(model_, camera_, pose_, grey);
@@ -223,6 +236,7 @@ FrameEstimate Tracker::Track(const cv::Mat& grey, int frame, double timestamp) {
   const ImagePyramid pyramid = BuildPyramid(grey, &e.ms_pyramid);
   const ModelPose previous = pose_;
   const ModelPose predicted = Predict(frame);
+  predicted_frames_ = std::max(1, FramesPredicted(frame));
   Chain chain = EstimateChain(pyramid, previous, predicted, &e);
   // The prediction can lead astray (a sudden stop, a turn): then the whole
   // chain again from where the arm was.
@@ -266,8 +280,12 @@ FrameEstimate Tracker::Track(const cv::Mat& grey, int frame, double timestamp) {
     illumination_ = chain.illumination;
     carried_ = chain.carried;
     KeepTypicalResidual(summaries, chain.carried);
+    // The reference frame one interval back is this one: its blur is known.
+    const bool consecutive = frame - last_frame_ == 1 && e.status != TrackStatus::kRecovered;
+    if (awaiting_motion_ && consecutive) GiveReferenceMotion(awaiting_motion_, pose_);
+    awaiting_motion_.reset();
     std::vector<bool> refreshed(model_.links.size(), false);
-    RefreshPoints(grey, chain.visible, chain.carried, summaries, &e, &refreshed);
+    RefreshPoints(grey, chain, consecutive ? &previous : nullptr, &e, &refreshed);
     // Not from a recovered frame: its depth is the least sure of all, and
     // keyframes keep their 3-D points for good.
     if (options_.relocalise && e.status != TrackStatus::kRecovered) {
@@ -294,6 +312,7 @@ Tracker::Chain Tracker::EstimateChain(const ImagePyramid& pyramid, const ModelPo
   const size_t links = model_.links.size();
   chain.summaries.resize(links);
   chain.visible.resize(links);
+  chain.blur.resize(links);
   chain.carried.assign(links, false);
   for (int l = 0; l < static_cast<int>(links); ++l) {
     Attempt a = EstimateWithRetries(l, pyramid, previous, predicted, levels, e);
@@ -308,6 +327,7 @@ Tracker::Chain Tracker::EstimateChain(const ImagePyramid& pyramid, const ModelPo
       a.summary.usable = false;
     }
     chain.visible[l] = a.visible;
+    chain.blur[l] = a.blur;
     chain.summaries[l] = a.summary;
     pose_.cam_from_link[l] = Apply(l, a);
   }
@@ -325,19 +345,23 @@ Tracker::Chain Tracker::EstimateChain(const ImagePyramid& pyramid, const ModelPo
   return chain;
 }
 
-// New observation points for the links that turned away from the camera:
-// selected on the surface seen now, with this frame's intensities and
-// gradients as their reference; the link's old points are retired.
-void Tracker::RefreshPoints(const cv::Mat& grey, const std::vector<int>& visible,
-                            const std::vector<bool>& carried,
-                            const std::vector<EstimateSummary>& summaries, FrameEstimate* e,
+// New observation points for the links that turned away from the camera,
+// or whose reference is much more blurred than this frame (mixed along its
+// own path to match, it would tell little along that path): selected on the
+// surface seen now, with this frame's intensities and gradients as their
+// reference; the link's old points are retired.
+void Tracker::RefreshPoints(const cv::Mat& grey, const Chain& chain,
+                            const ModelPose* one_frame_before, FrameEstimate* e,
                             std::vector<bool>* refreshed) {
   std::vector<bool> refresh(model_.links.size(), false);
   bool any = false;
   for (size_t l = 0; l < model_.links.size(); ++l) {
-    if (carried[l]) continue;  // its pose is a guess
-    refresh[l] = visible[l] < options_.refresh_fraction * given_points_[l] &&
-                 summaries[l].residual_rms < options_.refresh_max_residual;
+    if (chain.carried[l]) continue;  // its pose is a guess
+    const BlurLengths& blur = chain.blur[l];
+    const bool turned_away = chain.visible[l] < options_.refresh_fraction * given_points_[l];
+    const bool sharper = blur.reference > kSharperRatio * blur.frame + kSharperMargin;
+    refresh[l] =
+        (turned_away || sharper) && chain.summaries[l].residual_rms < options_.refresh_max_residual;
     any = any || refresh[l];
   }
   if (!any) return;
@@ -346,6 +370,13 @@ void Tracker::RefreshPoints(const cv::Mat& grey, const std::vector<int>& visible
                              options_.smoothing_sigma);
   std::vector<ObservationPoint> fresh =
       SelectObservationPoints(model_, pose_, pyramid, options_.points);
+  if (!fresh.empty()) {
+    if (one_frame_before) {
+      GiveReferenceMotion(fresh.front().reference, *one_frame_before, &fresh);
+    } else {
+      awaiting_motion_ = fresh.front().reference;
+    }
+  }
   std::vector<ObservationPoint> kept;
   for (ObservationPoint& p : points_) {
     if (!refresh[p.link]) kept.push_back(std::move(p));
@@ -367,6 +398,16 @@ void Tracker::RefreshPoints(const cv::Mat& grey, const std::vector<int>& visible
   }
   points_ = std::move(kept);
   if (refreshed) *refreshed = refresh;
+}
+
+void Tracker::GiveReferenceMotion(std::shared_ptr<const ReferenceFrame> reference,
+                                  const ModelPose& one_frame_away,
+                                  std::vector<ObservationPoint>* points) {
+  auto moved = std::make_shared<ReferenceFrame>(*reference);  // the images are shared
+  moved->one_frame_away = one_frame_away;
+  for (ObservationPoint& p : points ? *points : points_) {
+    if (p.reference == reference) p.reference = moved;
+  }
 }
 
 ModelPose Tracker::AsPointsWereGiven(const ModelPose& previous, bool children_only) const {
@@ -457,11 +498,9 @@ ImagePyramid Tracker::BuildPyramid(const cv::Mat& grey, double* timer_ms) const 
 // at most kMaxExtrapolation frames: a person goes on moving while the
 // tracker cannot see them.
 ModelPose Tracker::Predict(int frame) const {
-  constexpr int kMaxExtrapolation = 10;
   ModelPose predicted = pose_;
   const bool lost = lost_frames_ > 0;
-  const int since =
-      lost ? std::min(frame - last_good_frame_, kMaxExtrapolation) : frame - last_frame_;
+  const int since = FramesPredicted(frame);
   const double speed_up =
       frame > last_frame_ ? double(since) / (lost ? last_good_step_ : last_step_) : 1.0;
   const std::vector<LinkMotion>& motion = lost ? last_good_motion_ : last_motion_;
@@ -478,6 +517,12 @@ ModelPose Tracker::Predict(int frame) const {
             : Eigen::Vector3d(predicted.cam_from_link[parent] * model_.links[l].joint_in_parent);
   }
   return predicted;
+}
+
+// The frame intervals Predict spans from pose_ to FRAME.
+int Tracker::FramesPredicted(int frame) const {
+  return lost_frames_ > 0 ? std::min(frame - last_good_frame_, kMaxExtrapolation)
+                          : frame - last_frame_;
 }
 
 // Coarse-to-fine depth for this frame: the predicted image motion of the
@@ -548,6 +593,14 @@ Tracker::Attempt Tracker::Estimate(int link, const ImagePyramid& pyramid,
   }
   std::vector<PointObservation> seen = GatherVisible(link, predicted, start, &e->ms_visibility);
   a.visible = static_cast<int>(seen.size());
+  const bool blur = options_.exposure > 0;
+  // The path over the exposure, per frame interval: the prediction's first.
+  const double exposure = options_.exposure / predicted_frames_;
+  const Rigid3d& before = pose_.cam_from_link[size_t(link)];
+  if (blur) {
+    a.blur = MotionBlurredReferences(&seen, link, before, predicted.cam_from_link[size_t(link)],
+                                     exposure, options_.exposure, levels);
+  }
   if (quick && seen.size() > size_t(kSearchPoints)) {  // an even sample of them
     const double stride = double(seen.size()) / kSearchPoints;
     std::vector<PointObservation> sample;
@@ -558,7 +611,38 @@ Tracker::Attempt Tracker::Estimate(int link, const ImagePyramid& pyramid,
   const bool root = model_.links[link].parent < 0;
   a.summary = EstimateLinkMotion(pyramid, seen, start.translation, /*estimate_translation=*/root,
                                  estimator, &a.motion, levels, &a.illumination);
+  const Rigid3d moved{RotationFromVector(a.motion.rotation) * start.rotation,
+                      start.translation + a.motion.translation};
+  if (blur && !quick && a.summary.usable &&
+      PathChange(seen, predicted.cam_from_link[size_t(link)], moved) * exposure > kBlurPolish) {
+    // The blur of the motion estimated, then the estimate again from there.
+    a.blur = MotionBlurredReferences(&seen, link, before, moved, exposure, options_.exposure, 1);
+    LinkMotion motion = a.motion;
+    Illumination illumination = a.illumination;
+    const EstimateSummary again = EstimateLinkMotion(pyramid, seen, start.translation, root,
+                                                     estimator, &motion, 1, &illumination);
+    if (again.usable) {
+      const int iterations = a.summary.iterations + again.iterations;
+      a.summary = again;
+      a.summary.iterations = iterations;
+      a.motion = motion;
+      a.illumination = illumination;
+    }
+  }
   return a;
+}
+
+// The largest distance in the image, pixels, between where A and B put
+// a spread of the points.
+double Tracker::PathChange(const std::vector<PointObservation>& seen, const Rigid3d& a,
+                           const Rigid3d& b) const {
+  double change = 0;
+  const size_t stride = std::max<size_t>(1, seen.size() / 8);
+  for (size_t i = 0; i < seen.size(); i += stride) {
+    const Eigen::Vector3d& p = seen[i].source->point_in_link;
+    change = std::max(change, (camera_.Project(a * p) - camera_.Project(b * p)).norm());
+  }
+  return change;
 }
 
 bool Tracker::TooFewPoints(const EstimateSummary& s) const {

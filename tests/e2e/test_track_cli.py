@@ -337,6 +337,7 @@ class TrackCliTest:
             "no source": (["-o", out], "no SOURCE"),
             "two sources": ([self.seq, self.seq, "-o", out], "more than one SOURCE"),
             "bad levels": ([self.seq, "-o", out, "--levels", "0"], "--levels"),
+            "bad exposure": ([self.seq, "-o", out, "--exposure", "1.5"], "--exposure"),
             "bad max frames": ([self.seq, "-o", out, "--max-frames", "x"], "--max-frames"),
             "max frames 3x": ([self.seq, "-o", out, "--max-frames", "3x"], "--max-frames"),
             "size with junk": (["/dev/video0", "-o", out, "--size", "640x480junk"], "--size"),

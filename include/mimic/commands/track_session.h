@@ -8,6 +8,7 @@
 
 #include <atomic>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -40,6 +41,10 @@ struct TrackSessionOptions {
   int width = 0, height = 0;
   double fps = 30, camera_timeout = 2;
   TrackerOptions tracker;
+  // The camera's exposure (TrackerOptions::exposure) as given (--exposure);
+  // when not, the source's if it states one (FrameSource::Exposure), else
+  // tracker.exposure.
+  std::optional<double> exposure;
 
   // False, with the offending option named in *WHY, when they cannot run.
   bool IsValid(std::string* why = nullptr) const;

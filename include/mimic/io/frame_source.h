@@ -46,6 +46,9 @@ class FrameSource {
   virtual int FrameCount() const = 0;
   virtual double Fps() const = 0;
   virtual std::string Description() const = 0;
+  // The exposure, a fraction of the frame interval, when the source states
+  // it (a sequence folder's sequence.yaml `exposure`); NaN when it does not.
+  virtual double Exposure() const { return NAN; }
   // From another thread: a Next() waiting for a frame (a camera's) returns
   // kEnd soon, and so does every Next() after it. Sources that never wait
   // need not do anything.
@@ -53,7 +56,8 @@ class FrameSource {
 };
 
 // Opens SOURCE: a sequence folder (see IsSequenceFolder; its frames/ are
-// read as an image folder, at sequence.yaml's fps if it has one), an image
+// read as an image folder, at sequence.yaml's fps and exposure if it has
+// them), an image
 // folder (its .png/.jpg/.jpeg/.bmp/.pgm/.ppm/.tif/.tiff files, any case,
 // hidden files skipped, in name order with digit runs compared by value:
 // f2.png before f10.png), a printf pattern such as "frames/%06d.png" (from

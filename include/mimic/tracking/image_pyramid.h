@@ -11,6 +11,8 @@
 
 namespace mimic {
 
+constexpr int kMaxPyramidLevels = 6;  // what the tracker's options allow
+
 // A grey image at several resolutions, each with its camera. Level 0 is
 // the image; level l+1 is cv::pyrDown of level l (so a level-(l+1) pixel
 // centre x is the level-l position 2x). Intensities are float grey levels;

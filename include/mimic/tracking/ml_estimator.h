@@ -12,6 +12,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <array>
 #include <string>
 #include <vector>
 
@@ -67,6 +68,18 @@ struct PointObservation {
   Eigen::Vector3d normal = Eigen::Vector3d::Zero();  // camera coordinates
   Eigen::Matrix3d position_covariance = Eigen::Matrix3d::Zero();  // Sigma_P, m^2
   const ObservationPoint* source = nullptr;  // reference intensities and gradients
+  // Motion blur (motion_blur.h): the intensity it is compared with at its
+  // first `blurred_levels` levels, the reference mixed along the point's
+  // path over this frame's exposure (above them, source's); and the path
+  // over the reference's own exposure, as this frame shows it (pixels at
+  // level 0), along which this frame is mixed in turn, so that both sides
+  // carry both blurs.
+  std::array<float, kMaxPyramidLevels> blurred{};
+  int blurred_levels = 0;
+  Eigen::Vector2d frame_path = Eigen::Vector2d::Zero();
+  float ReferenceIntensity(int level) const {
+    return level < blurred_levels ? blurred[size_t(level)] : source->intensity[size_t(level)];
+  }
 };
 
 // The brightness change of a link between its points' reference and this

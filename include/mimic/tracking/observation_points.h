@@ -8,6 +8,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <memory>
 #include <opencv2/core.hpp>
 #include <string>
 #include <vector>
@@ -18,6 +19,16 @@
 #include "mimic/tracking/image_pyramid.h"
 
 namespace mimic {
+
+// The frame a set of observation points took its reference from: its
+// pyramid (a point's neighbourhood there, which motion blur mixes into the
+// point; motion_blur.h) and the model's pose then; and, once known, the
+// pose one frame interval from it, for the blur the reference itself has.
+struct ReferenceFrame {
+  ImagePyramid pyramid;
+  ModelPose pose;
+  ModelPose one_frame_away;  // empty until known
+};
 
 struct ObservationPoint {
   int link = 0;
@@ -30,6 +41,7 @@ struct ObservationPoint {
   // (I_i) and its gradient (g_i).
   std::vector<float> intensity;
   std::vector<Eigen::Vector2d> gradient;
+  std::shared_ptr<const ReferenceFrame> reference;  // shared by the points selected together
 };
 
 // The basis Illumination's light acts on at a surface point with outward

@@ -22,6 +22,7 @@
 #include "mimic/tracking/joint_uncertainty.h"
 #include "mimic/tracking/keypoint_map.h"
 #include "mimic/tracking/ml_estimator.h"
+#include "mimic/tracking/motion_blur.h"
 #include "mimic/tracking/observation_points.h"
 
 namespace mimic {
@@ -45,6 +46,11 @@ struct TrackerOptions {
   double retry_residual_rms = 15;
   double smoothing_sigma = 0.7;  // Gaussian blur of every frame, pixels (0 = none)
   bool predict_motion = true;    // start each frame from the last frame's motion
+  // The camera's exposure, a fraction of the frame interval (0.5: a
+  // 180-degree shutter): each point is compared with its reference blurred
+  // along its path over the exposure (motion_blur.h), from the predicted
+  // motion, then again from the estimated one. 0: sharp frames (the seed's).
+  double exposure = 0;
   // Per link. Fewer: the frame is lost (the root) or partial (a child, which
   // then needs twice as many to be estimated again).
   int min_points = 20;
@@ -183,14 +189,16 @@ class Tracker {
   // (FrameEstimate::ms_*) a step is charged to.
   ImagePyramid BuildPyramid(const cv::Mat& grey, double* timer_ms) const;
   ModelPose Predict(int frame) const;
+  int FramesPredicted(int frame) const;
   // One estimate of the whole chain from one predicted pose, checked.
   struct Chain {
     ModelPose pose;
     std::vector<Eigen::Matrix<double, 6, 6>> covariance;
     std::vector<Illumination> illumination;
     std::vector<EstimateSummary> summaries;
-    std::vector<int> visible;   // per link, observation points visible at the prediction
-    std::vector<bool> carried;  // per link, riding on its parent (too few points)
+    std::vector<int> visible;       // per link, observation points visible at the prediction
+    std::vector<BlurLengths> blur;  // per link, with motion blur modelled
+    std::vector<bool> carried;      // per link, riding on its parent (too few points)
     TrackStatus status = TrackStatus::kOk;
     LostReason lost_reason = LostReason::kNone;
     std::string message;
@@ -209,6 +217,7 @@ class Tracker {
     Illumination illumination;
     EstimateSummary summary;
     int visible = 0;  // observation points visible at the prediction
+    BlurLengths blur;
   };
   Attempt Estimate(int link, const ImagePyramid& pyramid, const ModelPose& predicted,
                    const Rigid3d& start, int levels, bool quick, FrameEstimate* e,
@@ -219,6 +228,8 @@ class Tracker {
   Attempt EstimateWithRetries(int link, const ImagePyramid& pyramid, const ModelPose& previous,
                               const ModelPose& predicted, int levels, FrameEstimate* e) const;
   Rigid3d Apply(int link, const Attempt& estimate);
+  double PathChange(const std::vector<PointObservation>& seen, const Rigid3d& a,
+                    const Rigid3d& b) const;
   bool TooFewPoints(const EstimateSummary& summary) const;
   double ResidualLimit(int link, double ratio) const;
   double ResidualRatio() const;
@@ -230,10 +241,15 @@ class Tracker {
               const std::vector<EstimateSummary>& summaries, FrameEstimate* e) const;
   void KeepForPrediction(const FrameEstimate& record);
   // The links marked in *REFRESHED (optional) got new points.
-  void RefreshPoints(const cv::Mat& grey, const std::vector<int>& visible,
-                     const std::vector<bool>& carried,
-                     const std::vector<EstimateSummary>& summaries, FrameEstimate* e,
-                     std::vector<bool>* refreshed);
+  // ONE_FRAME_BEFORE, the pose a frame interval earlier, if known, is the new
+  // references' (ReferenceFrame::one_frame_away).
+  void RefreshPoints(const cv::Mat& grey, const Chain& chain, const ModelPose* one_frame_before,
+                     FrameEstimate* e, std::vector<bool>* refreshed);
+  // The points of REFERENCE (in POINTS, default points_) get a copy of it
+  // with ONE_FRAME_AWAY.
+  void GiveReferenceMotion(
+      std::shared_ptr<const ReferenceFrame> reference,  // a copy: POINTS hold it
+      const ModelPose& one_frame_away, std::vector<ObservationPoint>* points = nullptr);
   void AddKeyframes(const cv::Mat& grey, const std::vector<bool>& add, double* timer_ms);
   void KeepKeyframes(const cv::Mat& grey, const std::vector<bool>& carried,
                      const std::vector<EstimateSummary>& summaries,
@@ -257,6 +273,8 @@ class Tracker {
   // The frame numbers last_motion_ spans, so that the prediction scales with
   // the gap to the next frame (a live camera's drops make gaps uneven).
   int last_frame_ = 0, last_step_ = 1;
+  // Frame intervals between pose_ and this frame's prediction (Predict's).
+  int predicted_frames_ = 1;
   // The same of the last frame that was not lost: while lost, the
   // prediction goes on with that motion from the last good pose.
   std::vector<LinkMotion> last_good_motion_;
@@ -268,6 +286,8 @@ class Tracker {
   int lost_frames_ = 0;        // consecutive lost frames before this one
   std::vector<bool> carried_;  // per link: carried on the last frame not lost
   std::vector<ObservationPoint> points_;
+  // Points' reference whose one_frame_away the next good frame gives.
+  std::shared_ptr<const ReferenceFrame> awaiting_motion_;
   std::vector<int> given_points_;                // per link: how many points it was last given
   std::vector<Eigen::Matrix3d> given_rotation_;  // ... and its rotation then
   ModelTexture texture_;

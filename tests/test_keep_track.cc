@@ -502,15 +502,13 @@ TEST(KeepTrack, MotionBlurWithAKnownExposureIsModelled) {
   RecordProperty("sharp_model_ok_frames", sharp.ok);
   RecordProperty("sharp_model_mean_joint_error_mm", Mm(sharp.mean_error));
   RecordProperty("sharp_model_mean_residual", std::to_string(sharp.mean_residual));
-  // Measured: every frame ok, 1.34 mm mean (2.47 at most); the residual
-  // 1.56 grey levels on average, 1.0 to 1.1 once the points are taken again
-  // from a sharper frame (frame 20), where the camera noise of two images
-  // alone gives 1.4. Comparing sharp references with blurred frames, the
-  // residual is twice that (3.12), growing with the blur.
+  // Measured: every frame ok, 1.05 mm mean (1.82 at most) and a residual
+  // of 1.04 grey levels; comparing sharp references with blurred frames,
+  // 1.14 mm and a residual three times that (3.12), growing with the blur.
   EXPECT_EQ(blur.ok, kBlurredFrames);
-  EXPECT_LT(blur.mean_error, 2e-3);
-  EXPECT_LT(blur.mean_residual, 2.0);
-  EXPECT_GT(sharp.mean_residual, 1.5 * blur.mean_residual);
+  EXPECT_LT(blur.mean_error, 1.5e-3);
+  EXPECT_LT(blur.mean_residual, 1.5);
+  EXPECT_GT(sharp.mean_residual, 2 * blur.mean_residual);
 }
 
 }  // namespace

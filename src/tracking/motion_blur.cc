@@ -20,12 +20,14 @@ Eigen::Matrix2d TangentToPixels(const Camera& camera, const Rigid3d& cam_from_li
 
 BlurLengths MotionBlurredReferences(std::vector<PointObservation>* observations, int link,
                                     const Rigid3d& before, const Rigid3d& now, double exposure,
-                                    double exposure_of_reference, int levels) {
+                                    double exposure_of_reference, int levels,
+                                    bool reference_moves) {
   MIMIC_CHECK(levels >= 1 && levels <= kMaxPyramidLevels);
   std::vector<double> frame, reference;
   for (PointObservation& o : *observations) {
     o.blurred_levels = 0;
     o.frame_path.setZero();
+    o.exposure_path.setZero();
     const ObservationPoint& p = *o.source;
     if (!p.reference || exposure <= 0) continue;
     const ReferenceFrame& ref = *p.reference;
@@ -48,8 +50,7 @@ BlurLengths MotionBlurredReferences(std::vector<PointObservation>* observations,
     const Eigen::Vector2d path_then = seen_then * seen_now.inverse() * path;
     if (!path_then.allFinite()) continue;
     if (ref.one_frame_away.cam_from_link.empty()) {
-      // Not known yet (the first frame's): as this frame's, the likeliest.
-      o.frame_path = path * (exposure_of_reference / exposure);
+      if (reference_moves) o.frame_path = path * (exposure_of_reference / exposure);
     } else {
       const Eigen::Vector2d own =
           exposure_of_reference *
@@ -60,6 +61,7 @@ BlurLengths MotionBlurredReferences(std::vector<PointObservation>* observations,
     }
     reference.push_back(o.frame_path.norm());
     frame.push_back(path.norm());
+    o.exposure_path = path;
     const Eigen::Vector3d point_then = then * p.point_in_link;
     const int usable = std::min({levels, ref.pyramid.levels(), int(p.intensity.size())});
     for (int level = 0; level < usable; ++level) {
@@ -88,6 +90,26 @@ BlurLengths MotionBlurredReferences(std::vector<PointObservation>* observations,
     return v[v.size() / 2];
   };
   return {median(frame), median(reference)};
+}
+
+void KeepWithinOutline(std::vector<PointObservation>* observations, int link,
+                       const VisibilityView& view, const Camera& camera, const Rigid3d& seen_from) {
+  auto shows_link = [&](const Eigen::Vector2d& at) {
+    const int u = int(std::lround(at.x())), v = int(std::lround(at.y()));
+    return u >= 0 && v >= 0 && u < view.link_id.cols && v < view.link_id.rows &&
+           view.link_id.at<int>(v, u) == link;
+  };
+  std::vector<PointObservation> kept;
+  kept.reserve(observations->size());
+  for (PointObservation& o : *observations) {
+    const Eigen::Vector2d at = camera.Project(seen_from * o.source->point_in_link);
+    const Eigen::Vector2d a = o.exposure_path / 2, b = o.frame_path / 2;
+    if (shows_link(at + a + b) && shows_link(at + a - b) && shows_link(at - a + b) &&
+        shows_link(at - a - b)) {
+      kept.push_back(std::move(o));
+    }
+  }
+  *observations = std::move(kept);
 }
 
 }  // namespace mimic

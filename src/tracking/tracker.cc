@@ -584,49 +584,73 @@ Tracker::Attempt Tracker::Estimate(int link, const ImagePyramid& pyramid,
     estimator.reweightings = 0;
     estimator.max_iterations = std::min(estimator.max_iterations, kSearchIterations);
   }
-  Attempt a;
-  a.start = start;
-  a.illumination = illumination_[link];
-  if (from) {  // go on from an earlier attempt's estimate
-    a.motion = from->motion;
-    a.illumination = from->illumination;
-  }
-  std::vector<PointObservation> seen = GatherVisible(link, predicted, start, &e->ms_visibility);
-  a.visible = static_cast<int>(seen.size());
+  std::vector<PointObservation> gathered = GatherVisible(link, predicted, start, &e->ms_visibility);
   const bool blur = options_.exposure > 0;
   // The path over the exposure, per frame interval: the prediction's first.
   const double exposure = options_.exposure / predicted_frames_;
   const Rigid3d& before = pose_.cam_from_link[size_t(link)];
-  if (blur) {
-    a.blur = MotionBlurredReferences(&seen, link, before, predicted.cam_from_link[size_t(link)],
-                                     exposure, options_.exposure, levels);
-  }
-  if (quick && seen.size() > size_t(kSearchPoints)) {  // an even sample of them
-    const double stride = double(seen.size()) / kSearchPoints;
-    std::vector<PointObservation> sample;
-    for (int i = 0; i < kSearchPoints; ++i) sample.push_back(seen[size_t(i * stride)]);
-    seen = std::move(sample);
-  }
-  const ScopedTimer timer(&e->ms_solve);
   const bool root = model_.links[link].parent < 0;
-  a.summary = EstimateLinkMotion(pyramid, seen, start.translation, /*estimate_translation=*/root,
-                                 estimator, &a.motion, levels, &a.illumination);
-  const Rigid3d moved{RotationFromVector(a.motion.rotation) * start.rotation,
-                      start.translation + a.motion.translation};
-  if (blur && !quick && a.summary.usable &&
-      PathChange(seen, predicted.cam_from_link[size_t(link)], moved) * exposure > kBlurPolish) {
-    // The blur of the motion estimated, then the estimate again from there.
-    a.blur = MotionBlurredReferences(&seen, link, before, moved, exposure, options_.exposure, 1);
-    LinkMotion motion = a.motion;
-    Illumination illumination = a.illumination;
-    const EstimateSummary again = EstimateLinkMotion(pyramid, seen, start.translation, root,
-                                                     estimator, &motion, 1, &illumination);
-    if (again.usable) {
-      const int iterations = a.summary.iterations + again.iterations;
-      a.summary = again;
-      a.summary.iterations = iterations;
-      a.motion = motion;
-      a.illumination = illumination;
+  // REFERENCE_MOVES: a reference whose own blur is not known yet moved as
+  // this frame does (otherwise it is sharp).
+  auto solve = [&](bool reference_moves) {
+    std::vector<PointObservation> seen = gathered;
+    Attempt a;
+    a.start = start;
+    a.illumination = illumination_[link];
+    if (from) {  // go on from an earlier attempt's estimate
+      a.motion = from->motion;
+      a.illumination = from->illumination;
+    }
+    a.visible = static_cast<int>(seen.size());  // as the surface faces the camera
+    if (blur) {
+      a.blur = MotionBlurredReferences(&seen, link, before, predicted.cam_from_link[size_t(link)],
+                                       exposure, options_.exposure, levels, reference_moves);
+      KeepWithinOutline(&seen, link, view_, camera_, predicted.cam_from_link[size_t(link)]);
+    }
+    if (quick && seen.size() > size_t(kSearchPoints)) {  // an even sample of them
+      const double stride = double(seen.size()) / kSearchPoints;
+      std::vector<PointObservation> sample;
+      for (int i = 0; i < kSearchPoints; ++i) sample.push_back(seen[size_t(i * stride)]);
+      seen = std::move(sample);
+    }
+    const ScopedTimer timer(&e->ms_solve);
+    a.summary = EstimateLinkMotion(pyramid, seen, start.translation,
+                                   /*estimate_translation=*/root, estimator, &a.motion, levels,
+                                   &a.illumination);
+    const Rigid3d moved{RotationFromVector(a.motion.rotation) * start.rotation,
+                        start.translation + a.motion.translation};
+    if (blur && !quick && a.summary.usable &&
+        PathChange(seen, predicted.cam_from_link[size_t(link)], moved) * exposure > kBlurPolish) {
+      // The blur of the motion estimated, then the estimate again from there.
+      a.blur = MotionBlurredReferences(&seen, link, before, moved, exposure, options_.exposure, 1,
+                                       reference_moves);
+      LinkMotion motion = a.motion;
+      Illumination illumination = a.illumination;
+      const EstimateSummary again = EstimateLinkMotion(pyramid, seen, start.translation, root,
+                                                       estimator, &motion, 1, &illumination);
+      if (again.usable) {
+        const int iterations = a.summary.iterations + again.iterations;
+        a.summary = again;
+        a.summary.iterations = iterations;
+        a.motion = motion;
+        a.illumination = illumination;
+      }
+    }
+    return a;
+  };
+  Attempt a = solve(/*reference_moves=*/false);
+  // A reference whose blur is not known yet (the first frame's, until the
+  // next is tracked): sharp, or blurred as this frame is; the better fit.
+  const bool unknown =
+      blur && std::any_of(gathered.begin(), gathered.end(), [](const auto& o) {
+        return o.source->reference && o.source->reference->one_frame_away.cam_from_link.empty();
+      });
+  if (unknown) {
+    Attempt moving = solve(/*reference_moves=*/true);
+    if (moving.summary.usable &&
+        (!a.summary.usable || moving.summary.residual_rms < a.summary.residual_rms)) {
+      moving.summary.iterations += a.summary.iterations;
+      a = std::move(moving);
     }
   }
   return a;

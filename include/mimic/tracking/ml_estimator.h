@@ -77,6 +77,7 @@ struct PointObservation {
   std::array<float, kMaxPyramidLevels> blurred{};
   int blurred_levels = 0;
   Eigen::Vector2d frame_path = Eigen::Vector2d::Zero();
+  Eigen::Vector2d exposure_path = Eigen::Vector2d::Zero();  // this frame's, level 0
   float ReferenceIntensity(int level) const {
     return level < blurred_levels ? blurred[size_t(level)] : source->intensity[size_t(level)];
   }

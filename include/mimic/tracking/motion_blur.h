@@ -13,6 +13,7 @@
 
 #include "mimic/core/geometry.h"
 #include "mimic/tracking/ml_estimator.h"
+#include "mimic/tracking/observation_points.h"
 
 namespace mimic {
 
@@ -22,7 +23,8 @@ namespace mimic {
 // EXPOSURE frame intervals earlier (the exposure over the frame interval,
 // divided by the intervals between BEFORE and NOW); the reference's own
 // path is over EXPOSURE_OF_REFERENCE times the interval to its
-// `one_frame_away` pose (none while that is unknown). A point whose path is
+// `one_frame_away` pose; while that is unknown, with REFERENCE_MOVES, the
+// same as this frame's, else none (a sharp reference). A point whose path is
 // shorter than half a pixel at a level keeps its reference there; one whose
 // surface is seen nearly edge on keeps both.
 struct BlurLengths {     // the median over the points, pixels at level 0
@@ -31,6 +33,14 @@ struct BlurLengths {     // the median over the points, pixels at level 0
 };
 BlurLengths MotionBlurredReferences(std::vector<PointObservation>* observations, int link,
                                     const Rigid3d& before, const Rigid3d& now, double exposure,
-                                    double exposure_of_reference, int levels);
+                                    double exposure_of_reference, int levels,
+                                    bool reference_moves = false);
+
+// Keeps the observations whose pixel, mixed along both paths (this frame's
+// exposure and the reference's), stays on LINK in VIEW (the model rendered
+// with the link at SEEN_FROM): near an outline, blur mixes the link with
+// what is beside it.
+void KeepWithinOutline(std::vector<PointObservation>* observations, int link,
+                       const VisibilityView& view, const Camera& camera, const Rigid3d& seen_from);
 
 }  // namespace mimic

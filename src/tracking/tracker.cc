@@ -592,8 +592,7 @@ Tracker::Attempt Tracker::Estimate(int link, const ImagePyramid& pyramid,
   const bool root = model_.links[link].parent < 0;
   // REFERENCE_MOVES: a reference whose own blur is not known yet moved as
   // this frame does (otherwise it is sharp).
-  auto solve = [&](bool reference_moves) {
-    std::vector<PointObservation> seen = gathered;
+  auto solve = [&](std::vector<PointObservation> seen, bool reference_moves) {
     Attempt a;
     a.start = start;
     a.illumination = illumination_[link];
@@ -638,20 +637,19 @@ Tracker::Attempt Tracker::Estimate(int link, const ImagePyramid& pyramid,
     }
     return a;
   };
-  Attempt a = solve(/*reference_moves=*/false);
   // A reference whose blur is not known yet (the first frame's, until the
   // next is tracked): sharp, or blurred as this frame is; the better fit.
   const bool unknown =
       blur && std::any_of(gathered.begin(), gathered.end(), [](const auto& o) {
         return o.source->reference && o.source->reference->one_frame_away.cam_from_link.empty();
       });
-  if (unknown) {
-    Attempt moving = solve(/*reference_moves=*/true);
-    if (moving.summary.usable &&
-        (!a.summary.usable || moving.summary.residual_rms < a.summary.residual_rms)) {
-      moving.summary.iterations += a.summary.iterations;
-      a = std::move(moving);
-    }
+  if (!unknown) return solve(std::move(gathered), /*reference_moves=*/false);
+  Attempt a = solve(gathered, /*reference_moves=*/false);
+  Attempt moving = solve(std::move(gathered), /*reference_moves=*/true);
+  if (moving.summary.usable &&
+      (!a.summary.usable || moving.summary.residual_rms < a.summary.residual_rms)) {
+    moving.summary.iterations += a.summary.iterations;
+    a = std::move(moving);
   }
   return a;
 }

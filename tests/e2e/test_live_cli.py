@@ -166,7 +166,9 @@ class LiveCameraTest:
         # Once the arm moves (a still arm tracks in a few iterations, faster),
         # until the last frame (none come after it to drop).
         dropped = stats["dropped"][stats.frames > 210][:-1]
-        assert len(dropped) > 15  # about 50 idle, fewer on a busy machine
+        # About 50 idle, fewer on a busy machine (5 with a fuzzer running
+        # beside ctest -j2 on 2 cores).
+        assert len(dropped) > 3
         # All of them but for a frame the capture thread, descheduled on a busy
         # machine, had not replaced yet.
         assert np.mean(dropped > 0) > 0.9, "a slow tracker saw every frame"

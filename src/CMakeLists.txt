@@ -17,7 +17,8 @@
 #   commands     each command's program (the apps' mains are one line)    (CLI11)
 
 # Project-internal headers (src/core/text_format.h, src/core/yaml_io.h,
-# src/core/markup_checks.h, src/core/image_header.h, src/tracking/intensity_residual.h):
+# src/core/markup_checks.h, src/core/image_header.h, src/core/write_file.h,
+# src/tracking/intensity_residual.h):
 # for the library's own sources and tests.
 add_library(mimic_internal INTERFACE)
 target_include_directories(mimic_internal INTERFACE $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>)
@@ -39,7 +40,7 @@ endfunction()
 
 mimic_module(core
   SOURCES core/camera.cc core/check.cc core/data_files.cc core/geometry.cc core/image_header.cc
-          core/markup_checks.cc core/yaml_io.cc
+          core/markup_checks.cc core/write_file.cc core/yaml_io.cc
   PUBLIC Eigen3::Eigen opencv_core Ceres::ceres)  # geometry.h: Ceres' rotation.h
 # Where the bundled data is found at run time (data_files.h): installed as
 # share/mimic, beside bin/ wherever the prefix is, or the source tree's data/.

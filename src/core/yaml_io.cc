@@ -1,10 +1,6 @@
 #include "core/yaml_io.h"
 
-#include <fcntl.h>
-#include <unistd.h>
-
 #include <algorithm>
-#include <cerrno>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
@@ -15,6 +11,7 @@
 
 #include "core/markup_checks.h"
 #include "core/text_format.h"
+#include "core/write_file.h"
 #include "mimic/core/error.h"
 
 namespace mimic::yaml {
@@ -346,22 +343,7 @@ Writer::~Writer() {
 void Writer::Close() {
   closed_ = true;
   const std::string text = fs_.releaseAndGetString();
-  const int fd = ::open(temp_path_.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0666);
-  if (fd < 0) throw Error(path_ + ": cannot be written (" + std::strerror(errno) + ")");
-  std::string why;
-  for (size_t done = 0; done < text.size() && why.empty();) {
-    const ssize_t n = ::write(fd, text.data() + done, text.size() - done);
-    if (n < 0 && errno == EINTR) continue;
-    if (n <= 0) {
-      // EFBIG past a file-size limit (SIGXFSZ ignored), ENOSPC on a full disk.
-      why = n < 0 ? std::strerror(errno) : "nothing written";
-    } else {
-      done += static_cast<size_t>(n);
-    }
-  }
-  if (::close(fd) != 0 && why.empty()) why = std::strerror(errno);
-  if (!why.empty()) {
-    std::remove(temp_path_.c_str());
+  if (const std::string why = WriteWholeFile(temp_path_, text.data(), text.size()); !why.empty()) {
     throw Error(path_ + ": cannot be written (" + why + ")");
   }
   std::error_code ec;

@@ -15,6 +15,7 @@
 #include <sstream>
 
 #include "core/text_format.h"
+#include "core/write_file.h"
 #include "mimic/core/check.h"
 #include "mimic/core/error.h"
 #include "mimic/csv_columns.h"
@@ -298,21 +299,7 @@ void WriteImageFile(const std::string& path, const cv::Mat& image, const std::ve
     throw Error(path + ": cannot be encoded (" + OneLine(e.err) + ")");
   }
   if (!encoded) throw Error(path + ": cannot be encoded");
-  const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0666);
-  if (fd < 0) throw Error(path + ": cannot be written (" + std::strerror(errno) + ")");
-  std::string why;
-  for (size_t done = 0; done < bytes.size() && why.empty();) {
-    const ssize_t n = ::write(fd, bytes.data() + done, bytes.size() - done);
-    if (n < 0 && errno == EINTR) continue;
-    if (n <= 0) {
-      why = n < 0 ? std::strerror(errno) : "nothing written";
-    } else {
-      done += static_cast<size_t>(n);
-    }
-  }
-  if (::close(fd) != 0 && why.empty()) why = std::strerror(errno);
-  if (!why.empty()) {
-    ::unlink(path.c_str());  // no partial image left behind
+  if (const std::string why = WriteWholeFile(path, bytes.data(), bytes.size()); !why.empty()) {
     throw Error(path + ": cannot be written (" + why + ")");
   }
 }

@@ -1,16 +1,18 @@
 #include "mimic/tracking/ml_estimator.h"
 
-#include <ceres/ceres.h>
 #include <ceres/jet.h>
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <memory>
+#include <utility>
 #include <vector>
 
 #include "core/text_format.h"
 #include "mimic/core/check.h"
 #include "tracking/intensity_residual.h"
+#include "tracking/small_least_squares.h"
 
 namespace mimic {
 namespace {
@@ -35,8 +37,16 @@ Eigen::Matrix3d RightJacobian(const Eigen::Vector3d& w) {
 
 bool ProjectWithJacobian(const Camera& camera, const Eigen::Vector3d& point, Eigen::Vector2d* pixel,
                          Eigen::Matrix<double, 2, 3>* jacobian) {
-  using Jet = ceres::Jet<double, 3>;
   if (!(point.z() > 1e-6)) return false;
+  if (!camera.HasDistortion()) {  // the pinhole's, by hand: most of the estimator's points
+    const double inverse_z = 1 / point.z();
+    const double x = point.x() * inverse_z, y = point.y() * inverse_z;
+    *pixel = Eigen::Vector2d(camera.fx * x + camera.cx, camera.fy * y + camera.cy);
+    *jacobian << camera.fx * inverse_z, 0, -camera.fx * x * inverse_z, 0, camera.fy * inverse_z,
+        -camera.fy * y * inverse_z;
+    return pixel->allFinite();
+  }
+  using Jet = ceres::Jet<double, 3>;
   const Vector3<Jet> p(Jet(point.x(), 0), Jet(point.y(), 1), Jet(point.z(), 2));
   const Vector2<Jet> q = camera.Project(p);
   *pixel = Eigen::Vector2d(q.x().a, q.y().a);
@@ -45,10 +55,69 @@ bool ProjectWithJacobian(const Camera& camera, const Eigen::Vector3d& point, Eig
   return pixel->allFinite();
 }
 
+// Catmull-Rom weights of the four samples around a position FRACTION past
+// the second, and of their derivative: ceres::CubicHermiteSpline's.
+inline void CubicWeights(double fraction, double w[4], double dw[4]) {
+  const double x = fraction, x2 = x * x, x3 = x2 * x;
+  w[0] = 0.5 * (-x + 2 * x2 - x3);
+  w[1] = 1 + 0.5 * (-5 * x2 + 3 * x3);
+  w[2] = 0.5 * (x + 4 * x2 - 3 * x3);
+  w[3] = 0.5 * (-x2 + x3);
+  dw[0] = 0.5 * (-1 + 4 * x - 3 * x2);
+  dw[1] = 0.5 * (-10 * x + 9 * x2);
+  dw[2] = 0.5 * (1 + 8 * x - 9 * x2);
+  dw[3] = 0.5 * (-2 * x + 3 * x2);
+}
+
+// ceres::BiCubicInterpolator over a CV_32F image, the same function, with
+// its 4 x 4 samples read directly where they are all inside the image (the
+// interpolator clamps every index and builds five splines).
+class BicubicImage {
+ public:
+  explicit BicubicImage(const cv::Mat& image)
+      : data_(image.ptr<float>()),
+        rows_(image.rows),
+        cols_(image.cols),
+        grid_(data_, 0, rows_, 0, cols_),
+        clamped_(grid_) {}
+  void Evaluate(double r, double c, double* value, double* d_row, double* d_col) const {
+    // Where the fast path applies r and c are positive: truncation is floor
+    // (and cheaper than std::floor on a baseline x86-64 build).
+    if (!(r >= 1 && r < rows_ - 2 && c >= 1 && c < cols_ - 2)) {
+      clamped_.Evaluate(r, c, value, d_row, d_col);
+      return;
+    }
+    const int row = int(r), col = int(c);
+    const double fr = row, fc = col;
+    double wr[4], dwr[4], wc[4], dwc[4];
+    CubicWeights(r - fr, wr, dwr);
+    CubicWeights(c - fc, wc, dwc);
+    double f = 0, fdr = 0, fdc = 0;
+    const float* p = data_ + size_t(row - 1) * size_t(cols_) + (col - 1);
+    for (int i = 0; i < 4; ++i, p += cols_) {
+      const double along = wc[0] * p[0] + wc[1] * p[1] + wc[2] * p[2] + wc[3] * p[3];
+      const double slope = dwc[0] * p[0] + dwc[1] * p[1] + dwc[2] * p[2] + dwc[3] * p[3];
+      f += wr[i] * along;
+      fdr += dwr[i] * along;
+      fdc += wr[i] * slope;
+    }
+    *value = f;
+    *d_row = fdr;
+    *d_col = fdc;
+  }
+
+ private:
+  const float* data_;
+  int rows_, cols_;
+  ImageGrid grid_;
+  ImageInterpolator clamped_;
+};
+
 // The photometric part of the model (Illumination), as the cost sees it:
 // which of it is estimated, and the values of what is not.
 struct Photometry {
-  bool estimate_gain_bias = false;
+  bool estimate_gain = false;
+  bool estimate_bias = false;
   bool estimate_light = false;
   double gain = 1, bias = 0;                        // when not estimated
   Eigen::Vector3d light = Eigen::Vector3d::Zero();  // when not estimated
@@ -59,132 +128,141 @@ struct Photometry {
 // shadings must not divide by zero.
 constexpr double kMinShading = 0.1;
 
-// All observation points of one link at one pyramid level as one residual
-// block: one Ceres block with N residuals keeps the solver's per-block
-// overhead out of the loop over points.
-class LinkCostFunction : public ceres::CostFunction {
+// Where each estimated quantity sits in a solve's parameter vector:
+// rotation, then translation (a root), gain, bias and light, each when
+// estimated; -1 when not.
+struct ParameterLayout {
+  ParameterLayout(bool with_translation, const Photometry& photometry) {
+    int next = 3;
+    if (with_translation) translation = std::exchange(next, next + 3);
+    if (photometry.estimate_gain) gain = next++;
+    if (photometry.estimate_bias) bias = next++;
+    if (photometry.estimate_light) light = std::exchange(next, next + 3);
+    size = next;
+  }
+  int translation = -1, gain = -1, bias = -1, light = -1;
+  int size = 3;
+};
+
+// The frame differences of one link's observation points at one pyramid
+// level: each point's weighted residual r_i = (I_k(pi(P')) - gain I_i
+// shading - bias) / sigma_i and its row of d r_i / d parameters.
+class LinkResiduals {
  public:
-  LinkCostFunction(const ImagePyramid& frame, int level,
-                   const std::vector<PointObservation>& points,
-                   const std::vector<double>& inverse_sigma, const Eigen::Vector3d& center,
-                   bool with_translation, const Photometry& photometry)
-      : grid_(frame.image(level).ptr<float>(), 0, frame.image(level).rows, 0,
-              frame.image(level).cols),
-        image_(grid_),
+  LinkResiduals(const ImagePyramid& frame, int level, const std::vector<PointObservation>& points,
+                const std::vector<double>& inverse_sigma, const Eigen::Vector3d& center,
+                bool with_translation, const Photometry& photometry)
+      : image_(frame.image(level)),
         camera_(frame.camera(level)),
         level_(level),
-        points_(points),
-        inverse_sigma_(inverse_sigma),
         center_(center),
-        with_translation_(with_translation),
         photometry_(photometry),
+        layout_(with_translation, photometry),
         shading_(photometry.estimate_light || !photometry.light.isZero()) {
-    set_num_residuals(static_cast<int>(points.size()));
-    mutable_parameter_block_sizes()->push_back(3);
-    if (with_translation) mutable_parameter_block_sizes()->push_back(3);
-    int next = with_translation ? 2 : 1;
-    if (photometry.estimate_gain_bias) {
-      gain_bias_block_ = next++;
-      mutable_parameter_block_sizes()->push_back(2);
-    }
-    if (photometry.estimate_light) {
-      light_block_ = next++;
-      mutable_parameter_block_sizes()->push_back(3);
+    packed_.reserve(points.size());
+    for (size_t i = 0; i < points.size(); ++i) {
+      const PointObservation& p = points[i];
+      packed_.push_back({p.point - center, p.normal, p.source->reference_lighting, p.frame_path,
+                         p.ReferenceIntensity(level), inverse_sigma[i]});
     }
   }
 
-  // Parameter blocks: rotation, then translation (a root), then (gain,
-  // bias), then the light, each when estimated.
-  bool Evaluate(double const* const* parameters, double* residuals,
-                double** jacobians) const override {
-    const Eigen::Map<const Eigen::Vector3d> w(parameters[0]);
+  const ParameterLayout& layout() const { return layout_; }
+
+  // VISIT(i, inside, r, row) for every point at parameters X, with row the
+  // Jacobian row (layout().size entries) when JACOBIAN; a point outside the
+  // image (less the border) has r = 0 and a zero row.
+  template <typename Visit>
+  void ForEach(const SolveVector& x, bool jacobian, Visit&& visit) const {
+    const ParameterLayout& l = layout_;
+    const Eigen::Vector3d w = x.head<3>();
     const Eigen::Vector3d t =
-        with_translation_ ? Eigen::Vector3d(Eigen::Map<const Eigen::Vector3d>(parameters[1]))
-                          : Eigen::Vector3d::Zero();
-    const int gb = gain_bias_block_, lb = light_block_;
-    const double gain = gb >= 0 ? parameters[gb][0] : photometry_.gain;
-    const double bias = gb >= 0 ? parameters[gb][1] : photometry_.bias;
+        l.translation >= 0 ? Eigen::Vector3d(x.segment<3>(l.translation)) : Eigen::Vector3d::Zero();
+    const double gain = l.gain >= 0 ? x[l.gain] : photometry_.gain;
+    const double bias = l.bias >= 0 ? x[l.bias] : photometry_.bias;
     const Eigen::Vector3d light =
-        lb >= 0 ? Eigen::Vector3d(Eigen::Map<const Eigen::Vector3d>(parameters[lb]))
-                : photometry_.light;
-    const Eigen::Matrix3d rotation = RotationFromVector(Eigen::Vector3d(w));
-    const bool want_w = jacobians && jacobians[0];
-    const bool want_t = jacobians && with_translation_ && jacobians[1];
-    double* want_gb = jacobians && gb >= 0 ? jacobians[gb] : nullptr;
-    double* want_light = jacobians && lb >= 0 ? jacobians[lb] : nullptr;
-    const Eigen::Matrix3d right_jacobian =
-        want_w ? RightJacobian(Eigen::Vector3d(w)) : Eigen::Matrix3d::Identity();
-    for (size_t i = 0; i < points_.size(); ++i) {
-      const Eigen::Vector3d arm = points_[i].point - center_;
-      const Eigen::Vector3d rotated = rotation * arm;
-      const Eigen::Vector3d moved = rotated + center_ + t;
+        l.light >= 0 ? Eigen::Vector3d(x.segment<3>(l.light)) : photometry_.light;
+    const Eigen::Matrix3d rotation = RotationFromVector(w);
+    // d(R(w) x)/dw = -R(w) [x]x Jr(w) = -[R x]x R Jr: every derivative by
+    // the rotation is (R Jr)^T times one taken in camera coordinates.
+    const Eigen::Matrix3d to_rotation =
+        jacobian ? Eigen::Matrix3d((rotation * RightJacobian(w)).transpose())
+                 : Eigen::Matrix3d::Identity();
+    const Eigen::Vector3d moved_center = center_ + t;
+    const bool pinhole = !camera_.HasDistortion();
+    double row[kMaxSolveParameters];
+    for (size_t i = 0; i < packed_.size(); ++i) {
+      const Packed& point = packed_[i];
+      const Eigen::Vector3d rotated = rotation * point.arm;
+      const Eigen::Vector3d moved = rotated + moved_center;
       Eigen::Vector2d pixel;
       Eigen::Matrix<double, 2, 3> d_pixel;
-      Eigen::RowVector3d d_point = Eigen::RowVector3d::Zero();
-      Eigen::RowVector3d d_rotation = Eigen::RowVector3d::Zero();     // through the shading
-      Eigen::RowVector3d d_translation = Eigen::RowVector3d::Zero();  // the same
-      Eigen::RowVector3d d_light = Eigen::RowVector3d::Zero();
-      residuals[i] = 0;
-      double d_gain = 0, d_bias = 0;
-      if (ProjectWithJacobian(camera_, moved, &pixel, &d_pixel) &&
-          camera_.Contains(pixel, -kBorder)) {
-        double value, d_row, d_col;
-        SampleAlong(pixel, points_[i].frame_path, &value, &d_row, &d_col);
-        const double weight = inverse_sigma_[i];
-        const double reference = points_[i].ReferenceIntensity(level_);
-        double shading = 1;  // (1 + light . s) / (1 + light . s_0)
-        if (shading_) {
-          const Eigen::Vector3d& s0 = points_[i].source->reference_lighting;
-          const Eigen::Vector3d n = rotation * points_[i].normal;
-          const Eigen::Vector3d s = LightingBasis(moved, n);
-          const double before = 1 + light.dot(s0), now = 1 + light.dot(s);
-          const double den = std::max(before, kMinShading), num = std::max(now, kMinShading);
-          shading = num / den;
-          const double scale = gain * reference * weight / den;
-          if (now > kMinShading && (want_w || want_t)) {
-            // s = (n_x, n_y, -n . p / |p|) with n = R n_link, p the moved point:
-            // d n/dw = -R [n_link]x Jr, d p/dw = -R [arm]x Jr, d p/dt = I, and
-            // a^T R [x]x = ((R^T a) x x)^T keeps it to vectors.
-            const double length = moved.norm();
-            const Eigen::Vector3d ray = moved / length;
-            const double along = light[2];
-            const Eigen::Vector3d n_d_ray = (n - n.dot(ray) * ray) / length;  // d(n . ray)/dp
-            if (want_w) {
-              const Eigen::Vector3d by_normal =
-                  Eigen::Vector3d(light[0], light[1], 0) - along * ray;
-              d_rotation = scale *
-                           ((rotation.transpose() * by_normal).cross(points_[i].normal) -
-                            along * (rotation.transpose() * n_d_ray).cross(arm))
-                               .transpose() *
-                           right_jacobian;
-            }
-            if (want_t) d_translation = scale * along * n_d_ray.transpose();
-          }
-          if (want_light) {
-            Eigen::Vector3d d = Eigen::Vector3d::Zero();
-            if (now > kMinShading) d += s;
-            if (before > kMinShading) d -= shading * s0;
-            d_light = -scale * d.transpose();
-          }
+      bool projected;
+      if (pinhole) {  // ProjectWithJacobian's, inline: d_pixel only when asked
+        projected = moved.z() > 1e-6;
+        const double inverse_z = 1 / moved.z();
+        pixel = Eigen::Vector2d(camera_.fx * moved.x() * inverse_z + camera_.cx,
+                                camera_.fy * moved.y() * inverse_z + camera_.cy);
+        projected = projected && pixel.allFinite();
+        if (projected && jacobian) {
+          d_pixel << camera_.fx * inverse_z, 0, -camera_.fx * moved.x() * inverse_z * inverse_z, 0,
+              camera_.fy * inverse_z, -camera_.fy * moved.y() * inverse_z * inverse_z;
         }
-        residuals[i] = (value - gain * reference * shading - bias) * weight;
-        d_point = weight * Eigen::RowVector2d(d_col, d_row) * d_pixel;
-        d_gain = -reference * shading * weight;
-        d_bias = -weight;
+      } else {
+        projected = ProjectWithJacobian(camera_, moved, &pixel, &d_pixel);
       }
-      if (want_gb) {
-        want_gb[2 * i] = d_gain;
-        want_gb[2 * i + 1] = d_bias;
+      if (!projected || !camera_.Contains(pixel, -kBorder)) {
+        if (jacobian) std::fill(row, row + l.size, 0.0);
+        visit(i, false, 0.0, row);
+        continue;
       }
-      if (want_light) Eigen::Map<Eigen::RowVector3d>(want_light + 3 * i) = d_light;
-      // d(R(w) x)/dw = -R(w) [x]x Jr(w);  d P'/dt = I.
-      if (want_w) {
-        Eigen::Map<Eigen::RowVector3d>(jacobians[0] + 3 * i) =
-            -d_point * rotation * Hat(arm) * right_jacobian + d_rotation;
+      double value, d_row, d_col;
+      SampleAlong(pixel, point.frame_path, &value, &d_row, &d_col);
+      const double weight = point.weight;
+      const double reference = point.reference;
+      double shading = 1;  // (1 + light . s) / (1 + light . s_0)
+      // Through the shading, in camera coordinates: d r / d P' and d r / d n.
+      Eigen::Vector3d by_point = Eigen::Vector3d::Zero(), by_normal = Eigen::Vector3d::Zero();
+      Eigen::Vector3d n = Eigen::Vector3d::Zero();
+      Eigen::Vector3d d_light = Eigen::Vector3d::Zero();
+      if (shading_) {
+        // s = (n_x, n_y, -n . p / |p|) (LightingBasis) with n = R n_link, p the moved point.
+        const Eigen::Vector3d& s0 = point.reference_lighting;
+        n = rotation * point.normal;
+        const double inverse_length = 1 / moved.norm();
+        const Eigen::Vector3d ray = moved * inverse_length;
+        const double n_ray = n.dot(ray);
+        const Eigen::Vector3d s(n.x(), n.y(), -n_ray);
+        const double before = 1 + light.dot(s0), now = 1 + light.dot(s);
+        const double inverse_den = 1 / std::max(before, kMinShading);
+        shading = std::max(now, kMinShading) * inverse_den;
+        const double scale = gain * reference * weight * inverse_den;
+        if (jacobian && now > kMinShading) {
+          // d(light . s)/dn = (l_x, l_y, 0) - l_z ray; d(light . s)/dp = -l_z d(n . ray)/dp.
+          by_point = (scale * light[2] * inverse_length) * (n - n_ray * ray);
+          by_normal = -scale * (Eigen::Vector3d(light[0], light[1], 0) - light[2] * ray);
+        }
+        if (jacobian && l.light >= 0) {
+          if (now > kMinShading) d_light += s;
+          if (before > kMinShading) d_light -= shading * s0;
+          d_light *= -scale;
+        }
       }
-      if (want_t) Eigen::Map<Eigen::RowVector3d>(jacobians[1] + 3 * i) = d_point + d_translation;
+      const double r = (value - gain * reference * shading - bias) * weight;
+      if (jacobian) {
+        // d r / d P' = the image's (through the projection) plus the shading's.
+        const Eigen::Vector3d d_point =
+            weight * d_pixel.transpose() * Eigen::Vector2d(d_col, d_row) + by_point;
+        // d n / dw = -[n]x R Jr too, and -(a^T [x]x) = (x x a)^T.
+        const Eigen::Vector3d d_w = to_rotation * (rotated.cross(d_point) + n.cross(by_normal));
+        std::copy(d_w.data(), d_w.data() + 3, row);
+        if (l.translation >= 0) std::copy(d_point.data(), d_point.data() + 3, row + l.translation);
+        if (l.gain >= 0) row[l.gain] = -reference * shading * weight;
+        if (l.bias >= 0) row[l.bias] = -weight;
+        if (l.light >= 0) std::copy(d_light.data(), d_light.data() + 3, row + l.light);
+      }
+      visit(i, true, r, row);
     }
-    return true;
   }
 
  private:
@@ -214,47 +292,50 @@ class LinkCostFunction : public ceres::CostFunction {
     *d_col /= samples;
   }
 
-  ImageGrid grid_;
-  ImageInterpolator image_;
+  // What the loop reads of each point, in one array: the points' own
+  // references are scattered over the heap.
+  struct Packed {
+    Eigen::Vector3d arm;     // from the centre, before the motion
+    Eigen::Vector3d normal;  // before the motion
+    Eigen::Vector3d reference_lighting;
+    Eigen::Vector2d frame_path;
+    double reference;  // intensity at this level
+    double weight;     // 1 / sigma_i
+  };
+  BicubicImage image_;
   const Camera& camera_;
   int level_;
-  const std::vector<PointObservation>& points_;
-  const std::vector<double>& inverse_sigma_;
   Eigen::Vector3d center_;
-  bool with_translation_;
+  std::vector<Packed> packed_;
   Photometry photometry_;
-  bool shading_;              // whether the light enters at all
-  int gain_bias_block_ = -1;  // index of (gain, bias) in the parameters; -1: not estimated
-  int light_block_ = -1;      // index of the light; -1: not estimated
+  ParameterLayout layout_;
+  bool shading_;  // whether the light enters at all
 };
 
 // The prior on the light, two Gaussians in one: no shading give or take
 // light_prior_sigma, and the last frame's light give or take
 // light_change_sigma (the scene's light does not jump between frames).
-class LightPrior : public ceres::SizedCostFunction<3, 3> {
- public:
+struct LightPrior {
   LightPrior(const Eigen::Vector3d& last, const EstimatorOptions& options)
-      : sqrt_information_(std::sqrt(Information(options))),
-        mean_(last / (options.light_change_sigma * options.light_change_sigma) /
-              Information(options)) {}
+      : information(Information(options)),
+        mean(last / (options.light_change_sigma * options.light_change_sigma) / information) {}
   // Of each component.
   static double Information(const EstimatorOptions& options) {
     return 1 / (options.light_prior_sigma * options.light_prior_sigma) +
            1 / (options.light_change_sigma * options.light_change_sigma);
   }
-  bool Evaluate(double const* const* parameters, double* residuals,
-                double** jacobians) const override {
-    for (int i = 0; i < 3; ++i) residuals[i] = sqrt_information_ * (parameters[0][i] - mean_[i]);
-    if (jacobians && jacobians[0]) {
-      Eigen::Map<Eigen::Matrix<double, 3, 3, Eigen::RowMajor>> d(jacobians[0]);
-      d = sqrt_information_ * Eigen::Matrix3d::Identity();
+  // Its three residuals sqrt(information) (light - mean).
+  void AddTo(const Eigen::Vector3d& light, int at, NormalEquations* equations) const {
+    const double sqrt_information = std::sqrt(information);
+    for (int i = 0; i < 3; ++i) {
+      double row[kMaxSolveParameters] = {};
+      row[at + i] = sqrt_information;
+      const double r = sqrt_information * (light[i] - mean[i]);
+      equations->Add(r, row, r * r, 1);
     }
-    return true;
   }
-
- private:
-  double sqrt_information_;
-  Eigen::Vector3d mean_;
+  double information;
+  Eigen::Vector3d mean;
 };
 
 // 1 / sigma_i for every point at one level, at the current estimate.
@@ -264,17 +345,19 @@ std::vector<double> InverseSigmas(const ImagePyramid& frame, int level,
                                   const ErrorModelOptions& options) {
   const Camera& camera = frame.camera(level);
   const Eigen::Matrix3d rotation = RotationFromVector(motion.rotation);
+  const double noise = 2 * options.camera_noise_sigma * options.camera_noise_sigma;
+  const double shape = options.shape_sigma * options.shape_sigma;
   std::vector<double> inverse(points.size());
   for (size_t i = 0; i < points.size(); ++i) {
     const PointObservation& p = points[i];
     const Eigen::Vector3d moved = rotation * (p.point - center) + center + motion.translation;
-    const Eigen::Vector3d normal = rotation * p.normal;
-    const Eigen::Matrix3d position =
-        options.use_position_error
-            ? Eigen::Matrix3d(rotation * p.position_covariance * rotation.transpose())
-            : Eigen::Matrix3d::Zero();
-    const double variance = IntensityErrorVariance(
-        p.source->gradient[level], ProjectionJacobian(camera, moved), position, normal, options);
+    // IntensityErrorVariance with the moved point's Sigma_P (R Sigma_P R^T)
+    // and normal (R n): the same with the gradient turned back, g^T J_pi R.
+    const Eigen::Vector3d g = rotation.transpose() * (ProjectionJacobian(camera, moved).transpose() *
+                                                      p.source->gradient[level]);
+    const double along_normal = g.dot(p.normal);
+    double variance = noise + shape * along_normal * along_normal;
+    if (options.use_position_error) variance += g.dot(p.position_covariance * g);
     // A point the motion takes behind the camera has no error model (its
     // projection's Jacobian is not finite): it gets no weight, rather than
     // a NaN that fails the whole solve.
@@ -284,64 +367,80 @@ std::vector<double> InverseSigmas(const ImagePyramid& frame, int level,
   return inverse;
 }
 
-SolverTermination FromCeres(ceres::TerminationType type) {
-  switch (type) {
-    case ceres::CONVERGENCE: return SolverTermination::kConvergence;
-    case ceres::NO_CONVERGENCE: return SolverTermination::kNoConvergence;
-    case ceres::FAILURE: return SolverTermination::kFailure;
-    case ceres::USER_SUCCESS: return SolverTermination::kUserSuccess;
-    case ceres::USER_FAILURE: return SolverTermination::kUserFailure;
+// Huber's loss as Ceres' HuberLoss(a) applies it to a squared residual S:
+// (rho(S), rho'(S)); a = 0, none.
+inline void Loss(double s, double a, double* rho, double* rho_derivative) {
+  if (a > 0 && s > a * a) {
+    const double r = std::sqrt(s);
+    *rho = 2 * a * r - a * a;
+    *rho_derivative = a / r;
+  } else {
+    *rho = s;
+    *rho_derivative = 1;
   }
-  return SolverTermination::kFailure;
 }
 
-// Returns the iterations Ceres took; *termination says how it ended.
-// GAIN_BIAS and LIGHT are solved for when given, the light with PRIOR;
-// HOLD_GAIN keeps the gain and solves for the bias only.
-int Solve(ceres::CostFunction* cost, double huber, LinkMotion* motion, bool with_translation,
-          double* gain_bias, double* light, ceres::CostFunction* prior, int max_iterations,
-          SolverTermination* termination, bool hold_gain = false) {
-  ceres::Problem::Options problem_options;
-  ceres::Problem problem(problem_options);
-  ceres::LossFunction* loss = huber > 0 ? new ceres::HuberLoss(huber) : nullptr;
-  std::vector<double*> blocks = {motion->rotation.data()};
-  if (with_translation) blocks.push_back(motion->translation.data());
-  if (gain_bias) blocks.push_back(gain_bias);
-  if (light) blocks.push_back(light);
-  problem.AddResidualBlock(cost, loss, blocks);
-  if (gain_bias && hold_gain) problem.SetManifold(gain_bias, new ceres::SubsetManifold(2, {0}));
-  if (gain_bias && !hold_gain) {
+// Solves for RESIDUALS' parameters: MOTION (translation only for a root),
+// and as its layout says, GAIN_BIAS and LIGHT in place, the light with
+// PRIOR. Returns the iterations; *termination says how it ended.
+int Solve(const LinkResiduals& residuals, double huber, LinkMotion* motion, double* gain_bias,
+          Eigen::Vector3d* light, const LightPrior* prior, int max_iterations,
+          SolverTermination* termination) {
+  const ParameterLayout& l = residuals.layout();
+  SolveVector x(l.size);
+  SmallSolveOptions options;
+  options.lower = SolveVector::Constant(l.size, -std::numeric_limits<double>::infinity());
+  options.upper = SolveVector::Constant(l.size, std::numeric_limits<double>::infinity());
+  x.head<3>() = motion->rotation;
+  if (l.translation >= 0) x.segment<3>(l.translation) = motion->translation;
+  if (l.gain >= 0) {
+    x[l.gain] = gain_bias[0];
     // A gain near zero would fit any uniform patch (a model flung far away
     // projects into one): brightness may change, not vanish.
-    problem.SetParameterLowerBound(gain_bias, 0, kMinGain);
-    problem.SetParameterUpperBound(gain_bias, 0, 1 / kMinGain);
+    options.lower[l.gain] = kMinGain;
+    options.upper[l.gain] = 1 / kMinGain;
+    options.bounded = true;
   }
-  if (light) {
+  if (l.bias >= 0) x[l.bias] = gain_bias[1];
+  if (l.light >= 0) {
     MIMIC_CHECK(prior != nullptr);
-    problem.AddResidualBlock(prior, nullptr, light);
-    for (int i = 0; i < 3; ++i) {
-      problem.SetParameterLowerBound(light, i, -kMaxLight);
-      problem.SetParameterUpperBound(light, i, kMaxLight);
-    }
+    x.segment<3>(l.light) = *light;
+    options.lower.segment<3>(l.light).setConstant(-kMaxLight);
+    options.upper.segment<3>(l.light).setConstant(kMaxLight);
+    options.bounded = true;
   }
-  ceres::Solver::Options options;
-  // Thousands of residuals, at most 11 parameters: J^T J is small and well
-  // scaled, and forming it is cheaper than QR (measured: a few per cent).
-  options.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;
-  options.max_num_iterations = max_iterations;
-  options.num_threads = 1;
-  options.logging_type = ceres::SILENT;
-  // Ceres' default: a relative decrease of the cost below 1e-6 ends the
-  // solve. 1e-10 took a third more iterations for no measurable accuracy
+  options.max_iterations = max_iterations;
+  // A relative decrease of the cost below 1e-6 ends the solve (Ceres'
+  // default). 1e-10 took a third more iterations for no measurable accuracy
   // (seed_arm's errors within 0.001 mm, the short real-motion clips' within
   // 0.1 mm; README, Speed).
   options.function_tolerance = 1e-6;
   options.parameter_tolerance = 1e-10;
   options.gradient_tolerance = 1e-14;
-  ceres::Solver::Summary summary;
-  ceres::Solve(options, &problem, &summary);
-  *termination = FromCeres(summary.termination_type);
-  return summary.num_successful_steps + summary.num_unsuccessful_steps;
+  auto evaluate = [&](const SolveVector& at, NormalEquations* equations) {
+    WithParameterCount(l.size, [&](auto size) {
+      FixedNormalEquations<decltype(size)::value> sum;
+      residuals.ForEach(at, /*jacobian=*/true,
+                        [&](size_t, bool inside, double r, const double* row) {
+                          if (!inside) return;
+                          double rho, rho_derivative;
+                          Loss(r * r, huber, &rho, &rho_derivative);
+                          sum.Add(r, row, rho, rho_derivative);
+                        });
+      sum.AddTo(equations);
+    });
+    if (l.light >= 0) prior->AddTo(at.segment<3>(l.light), l.light, equations);
+    return std::isfinite(equations->cost) && equations->jtj.allFinite() &&
+           equations->jtr.allFinite();
+  };
+  const SmallSolveResult result = SolveSmallLeastSquares(evaluate, options, &x);
+  motion->rotation = x.head<3>();
+  if (l.translation >= 0) motion->translation = x.segment<3>(l.translation);
+  if (l.gain >= 0) gain_bias[0] = x[l.gain];
+  if (l.bias >= 0) gain_bias[1] = x[l.bias];
+  if (l.light >= 0) *light = x.segment<3>(l.light);
+  *termination = result.termination;
+  return result.iterations;
 }
 
 }  // namespace
@@ -459,7 +558,7 @@ EstimateSummary EstimateLinkMotion(const ImagePyramid& frame,
   // everything not estimated.
   auto given = [&](bool full_resolution) {
     Photometry p;
-    p.estimate_gain_bias = full_resolution && with_illumination;
+    p.estimate_gain = p.estimate_bias = full_resolution && with_illumination;
     p.estimate_light = full_resolution && with_light;
     p.gain = gain_bias[0];
     p.bias = gain_bias[1];
@@ -477,20 +576,16 @@ EstimateSummary EstimateLinkMotion(const ImagePyramid& frame,
       Photometry photometry = given(level == 0);
       // At the coarse levels the bias alone (with_illumination): a brighter
       // frame would otherwise pull the motion towards brighter surfaces.
-      const bool bias_only = level > 0 && with_illumination;
-      photometry.estimate_gain_bias = photometry.estimate_gain_bias || bias_only;
+      if (level > 0 && with_illumination) photometry.estimate_bias = true;
       // The light joins once the motion, gain and bias have converged: free
       // from the start, it let a brightness step (20 %, measured) lead the
       // first solve astray, to a flat patch at gain 0.5.
       photometry.estimate_light = photometry.estimate_light && (s > 0 || solves == 1);
-      auto* cost = new LinkCostFunction(frame, level, points, inverse_sigma, center,
-                                        estimate_translation, photometry);
-      auto* prior =
-          photometry.estimate_light ? new LightPrior(illumination->light, options) : nullptr;
-      summary.iterations += Solve(cost, options.huber_threshold, motion, estimate_translation,
-                                  photometry.estimate_gain_bias ? gain_bias : nullptr,
-                                  photometry.estimate_light ? light.data() : nullptr, prior,
-                                  options.max_iterations, &summary.termination, bias_only);
+      const LinkResiduals residuals(frame, level, points, inverse_sigma, center,
+                                    estimate_translation, photometry);
+      const LightPrior prior(illumination ? illumination->light : Eigen::Vector3d::Zero(), options);
+      summary.iterations += Solve(residuals, options.huber_threshold, motion, gain_bias, &light,
+                                  &prior, options.max_iterations, &summary.termination);
       const double change = std::max((motion->rotation - before.rotation).norm(),
                                      (motion->translation - before.translation).norm());
       if (s > 0 && change < options.update_tolerance) break;
@@ -502,62 +597,45 @@ EstimateSummary EstimateLinkMotion(const ImagePyramid& frame,
     return summary;
   }
 
-  // Residual and covariance at the solution, full resolution.
+  // Residual and covariance at the solution, full resolution: of
+  // (rotation, translation), with the illumination estimated alongside.
   const std::vector<double> inverse_sigma =
       InverseSigmas(frame, 0, points, center, *motion, options.error_model);
-  const Photometry photometry = given(true);
-  LinkCostFunction cost(frame, 0, points, inverse_sigma, center, estimate_translation, photometry);
-  const int n = static_cast<int>(points.size());
-  const int k = estimate_translation ? 6 : 3;  // motion parameters
-  const int gb = with_illumination ? k : -1;   // (gain, bias)
-  const int lb = with_light ? k + 2 : -1;      // the light
-  const int all = k + (with_illumination ? 2 : 0) + (with_light ? 3 : 0);
-  std::vector<double> residuals(n);
-  Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor> jw(n, 3), jt(n, 3);
-  Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor> jl(n, 3);
-  Eigen::Matrix<double, Eigen::Dynamic, 2, Eigen::RowMajor> jgb(n, 2);
-  std::vector<double*> jacobians = {jw.data()};
-  std::vector<const double*> parameters = {motion->rotation.data()};
-  if (estimate_translation) {
-    jacobians.push_back(jt.data());
-    parameters.push_back(motion->translation.data());
-  }
-  if (with_illumination) {
-    jacobians.push_back(jgb.data());
-    parameters.push_back(gain_bias);
-  }
-  if (with_light) {
-    jacobians.push_back(jl.data());
-    parameters.push_back(light.data());
-  }
-  cost.Evaluate(parameters.data(), residuals.data(), jacobians.data());
-  Eigen::MatrixXd j(n, all);
-  j.leftCols(3) = jw;
-  if (estimate_translation) j.middleCols(3, 3) = jt;
-  if (gb >= 0) j.middleCols(gb, 2) = jgb;
-  if (lb >= 0) j.middleCols(lb, 3) = jl;
+  const LinkResiduals residuals(frame, 0, points, inverse_sigma, center, estimate_translation,
+                                given(true));
+  const ParameterLayout& layout = residuals.layout();
+  SolveVector x(layout.size);
+  x.head<3>() = motion->rotation;
+  if (layout.translation >= 0) x.segment<3>(layout.translation) = motion->translation;
+  if (layout.gain >= 0) x[layout.gain] = gain_bias[0];
+  if (layout.bias >= 0) x[layout.bias] = gain_bias[1];
+  if (layout.light >= 0) x.segment<3>(layout.light) = light;
+  NormalEquations information(layout.size);
   double sum2 = 0;
   int used = 0;
-  for (int i = 0; i < n; ++i) {
-    if (residuals[i] == 0 && j.row(i).isZero()) continue;  // left the image
-    const double fd = residuals[i] / inverse_sigma[i];
+  residuals.ForEach(x, /*jacobian=*/true, [&](size_t i, bool inside, double r, const double* row) {
+    if (!inside) return;
+    const double fd = r / inverse_sigma[i];
     // A point the final motion sends nowhere (a non-finite projection) says
     // nothing about the fit; counted, it made the frame's RMS NaN.
-    if (!std::isfinite(fd) || !j.row(i).allFinite()) continue;
+    if (!std::isfinite(fd) || !Eigen::Map<const SolveVector>(row, layout.size).allFinite()) return;
     sum2 += fd * fd;
     ++used;
-  }
+    information.Add(r, row, r * r, 1);
+  });
+  information.Symmetrise();
   summary.points_in_image = used;
   summary.residual_rms = used > 0 ? std::sqrt(sum2 / used) : 0;
-  Eigen::MatrixXd information = j.transpose() * j;
-  if (lb >= 0) {
-    const double p = LightPrior::Information(options);
-    information.block<3, 3>(lb, lb) += p * Eigen::Matrix3d::Identity();
+  if (layout.light >= 0) {
+    information.jtj.block<3, 3>(layout.light, layout.light) +=
+        LightPrior::Information(options) * Eigen::Matrix3d::Identity();
   }
-  Eigen::LDLT<Eigen::MatrixXd> ldlt(information);
+  const Eigen::LDLT<SolveMatrix> ldlt(information.jtj);
+  const int all = layout.size;
+  const int k = estimate_translation ? 6 : 3;              // motion parameters
   const int data_parameters = all - (with_light ? 3 : 0);  // the prior pins the light
   if (used >= data_parameters && ldlt.info() == Eigen::Success && ldlt.isPositive()) {
-    const Eigen::MatrixXd inverse = ldlt.solve(Eigen::MatrixXd::Identity(all, all));
+    const SolveMatrix inverse = ldlt.solve(SolveMatrix::Identity(all, all));
     summary.covariance.topLeftCorner(k, k) = inverse.topLeftCorner(k, k);
   }
   if (with_illumination) {

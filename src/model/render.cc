@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <opencv2/imgproc.hpp>
 
@@ -44,139 +45,246 @@ SampleBuffers& ThreadBuffers() {
   return buffers;
 }
 
+// Where rasterisation writes: planes of WIDTH x HEIGHT samples, rows
+// contiguous; a null plane is not wanted (depth and link always are). Where
+// `link` is negative no surface has been drawn and `depth` is ignored (it
+// may be infinity, as in SampleBuffers, or 0, as in RenderDepth's output).
+struct RasterTarget {
+  int width = 0;
+  int height = 0;
+  float* depth = nullptr;
+  int* link = nullptr;
+  int* triangle = nullptr;
+  float* u = nullptr;  // u and v together
+  float* v = nullptr;
+  float* shade = nullptr;
+};
+
+RasterTarget TargetOf(SampleBuffers* b) {
+  RasterTarget t;
+  t.width = b->width;
+  t.height = b->height;
+  t.depth = b->depth.data();
+  t.link = b->link.data();
+  t.triangle = b->triangle.empty() ? nullptr : b->triangle.data();
+  t.u = b->u.empty() ? nullptr : b->u.data();
+  t.v = b->v.empty() ? nullptr : b->v.data();
+  t.shade = b->shade.empty() ? nullptr : b->shade.data();
+  return t;
+}
+
+// A vertex in the image: its pixel, NaN when it is nearer than the near
+// plane (so that its triangles' area is NaN and they are skipped, as they
+// always were), and 1 / its depth.
+struct ProjectedVertex {
+  double x, y, inv_z;
+};
+
+// The link's vertices in the camera, per thread so that a frame allocates
+// nothing.
+struct ProjectedVertices {
+  std::vector<ProjectedVertex> image;
+  std::vector<Eigen::Vector3d> point, normal;  // camera frame, only when shading
+};
+
+ProjectedVertices& ThreadVertices() {
+  thread_local ProjectedVertices vertices;
+  return vertices;
+}
+
 // Fill rule for samples exactly on an edge, so that two triangles sharing an
 // edge never both claim a sample: a top or left edge owns it (y down).
 bool OwnsEdgeSamples(double dx, double dy) { return dy < 0 || (dy == 0 && dx > 0); }
 
-// Fills the buffers' planes that are not empty; the Lambert factor (with
-// `ambient`) only when they have a shade plane.
-void RasteriseLink(const Camera& camera, const TriangleMesh& mesh, const Rigid3d& cam_from_link,
-                   int link_index, double near_plane, double ambient, SampleBuffers* buffers) {
-  const size_t n = mesh.vertices.size();
-  const bool with_uv = !buffers->u.empty() && mesh.HasUvs();
-  const bool with_triangle = !buffers->triangle.empty();
-  const bool with_shade = !buffers->shade.empty();
-  const bool vertex_normals = with_shade && mesh.HasNormals();
-  std::vector<Eigen::Vector2d> pixel(n);
-  std::vector<double> depth(n);
-  // Camera-frame points and normals, only when shading.
-  std::vector<Eigen::Vector3d> point(with_shade ? n : 0);
-  std::vector<Eigen::Vector3d> normal(vertex_normals ? n : 0);
-  for (size_t i = 0; i < n; ++i) {
-    const Eigen::Vector3d p = cam_from_link * mesh.vertices[i];
-    depth[i] = p.z();
-    if (p.z() >= near_plane) pixel[i] = camera.Project(p);
-    if (with_shade) point[i] = p;
-    if (vertex_normals) normal[i] = cam_from_link.rotation * mesh.normals[i];
-  }
-  const int w = buffers->width;
-  const int h = buffers->height;
+// static_cast<int> of a value outside int's range (or NaN) is undefined; this
+// gives what x86's conversion instruction gives (INT_MIN), so that a
+// triangle with absurd coordinates is treated as it always was.
+int ToInt(double v) {
+  return v >= -2147483648.0 && v < 2147483648.0 ? static_cast<int>(v)
+                                                : std::numeric_limits<int>::min();
+}
 
+// One edge of a triangle (k opposite vertex k, positive inside):
+//   e(x, y) = dx * (y - ay) - dy * (x - ax),
+// the row's part computed once per row, the same operations in the same
+// order as the per-sample formula it replaced, so every sample gets the
+// same bits.
+struct Edge {
+  double ax, ay, dx, dy;
+  // The least e of a sample inside: 0 if the edge owns the samples exactly
+  // on it, else the least positive double (e > 0, without a branch).
+  double least;
+  double Row(double y) const { return dx * (y - ay); }
+  double At(double row, int x) const { return row - dy * (x - ax); }
+  // A NaN is outside (the old test had it inside, but its depth was NaN and
+  // never drawn).
+  bool Passes(double e) const { return e >= least; }
+};
+
+// What a sample's value is interpolated from.
+struct Corners {
+  Eigen::Vector2d uv[3];
+  Eigen::Vector3d pt[3];
+  Eigen::Vector3d nm[3];
+};
+
+// The triangle loop, specialised for what is written per sample.
+template <bool kUv, bool kShade>
+void RasteriseTriangles(const TriangleMesh& mesh, const ProjectedVertices& vx, int link_index,
+                        double ambient, bool vertex_normals, const RasterTarget& out) {
+  constexpr double kInfinity = std::numeric_limits<double>::infinity();
+  const int w = out.width;
+  const int h = out.height;
+  const ProjectedVertex* image = vx.image.data();
   for (size_t t = 0; t < mesh.triangles.size(); ++t) {
     const Eigen::Vector3i& tri = mesh.triangles[t];
     int i0 = tri[0], i1 = tri[1], i2 = tri[2];
-    if (depth[i0] < near_plane || depth[i1] < near_plane || depth[i2] < near_plane) continue;
+    const ProjectedVertex& v0 = image[i0];
+    const ProjectedVertex& v1 = image[i1];
+    const ProjectedVertex& v2 = image[i2];
+    // A vertex nearer than the near plane has a NaN pixel, so the area is NaN.
+    double x0 = v0.x, y0 = v0.y, x1 = v1.x, y1 = v1.y, x2 = v2.x, y2 = v2.y;
+    double area = (x1 - x0) * (y2 - y0) - (y1 - y0) * (x2 - x0);
+    if (!(std::fabs(area) > 1e-12)) continue;  // degenerate, or NaN from a bad pose
+    // An infinite area gives every sample an infinite or NaN depth: none is drawn.
+    if (std::fabs(area) == kInfinity) continue;
     // Without vertex normals, the face's: counter-clockwise seen from outside,
     // so taken before the winding is swapped to the image's.
-    const Eigen::Vector3d face_normal =
-        with_shade && !vertex_normals
-            ? Eigen::Vector3d((point[i1] - point[i0]).cross(point[i2] - point[i0]))
-            : Eigen::Vector3d::Zero();
-    Eigen::Vector2d p0 = pixel[i0], p1 = pixel[i1], p2 = pixel[i2];
-    double area = (p1.x() - p0.x()) * (p2.y() - p0.y()) - (p1.y() - p0.y()) * (p2.x() - p0.x());
-    if (!(std::fabs(area) > 1e-12)) continue;  // degenerate, or NaN from a bad pose
+    Eigen::Vector3d face_normal = Eigen::Vector3d::Zero();
+    if (kShade && !vertex_normals) {
+      face_normal = (vx.point[i1] - vx.point[i0]).cross(vx.point[i2] - vx.point[i0]);
+    }
     if (area < 0) {
       std::swap(i1, i2);
-      std::swap(p1, p2);
+      std::swap(x1, x2);
+      std::swap(y1, y2);
       area = -area;
     }
-    const int x_min = std::max(0, static_cast<int>(std::ceil(std::min({p0.x(), p1.x(), p2.x()}))));
-    const int x_max =
-        std::min(w - 1, static_cast<int>(std::floor(std::max({p0.x(), p1.x(), p2.x()}))));
-    const int y_min = std::max(0, static_cast<int>(std::ceil(std::min({p0.y(), p1.y(), p2.y()}))));
-    const int y_max =
-        std::min(h - 1, static_cast<int>(std::floor(std::max({p0.y(), p1.y(), p2.y()}))));
+    const int x_min = std::max(0, ToInt(std::ceil(std::min({x0, x1, x2}))));
+    const int x_max = std::min(w - 1, ToInt(std::floor(std::max({x0, x1, x2}))));
+    const int y_min = std::max(0, ToInt(std::ceil(std::min({y0, y1, y2}))));
+    const int y_max = std::min(h - 1, ToInt(std::floor(std::max({y0, y1, y2}))));
     if (x_min > x_max || y_min > y_max) continue;
 
-    // Edge k is opposite vertex k; its function is positive inside.
-    const Eigen::Vector2d a[3] = {p1, p2, p0};
-    const Eigen::Vector2d b[3] = {p2, p0, p1};
-    bool owns[3];
-    for (int k = 0; k < 3; ++k) owns[k] = OwnsEdgeSamples(b[k].x() - a[k].x(), b[k].y() - a[k].y());
-    const double inv_z[3] = {1.0 / depth[i0], 1.0 / depth[i1], 1.0 / depth[i2]};
-    Eigen::Vector2d uv[3] = {Eigen::Vector2d::Zero(), Eigen::Vector2d::Zero(),
-                             Eigen::Vector2d::Zero()};
-    if (with_uv) {
-      uv[0] = mesh.uvs[i0];
-      uv[1] = mesh.uvs[i1];
-      uv[2] = mesh.uvs[i2];
+    // Edge k is opposite vertex k, from a[k] to b[k] = (p1, p2), (p2, p0), (p0, p1).
+    Edge edge[3];
+    {
+      const double ax[3] = {x1, x2, x0}, ay[3] = {y1, y2, y0};
+      const double bx[3] = {x2, x0, x1}, by[3] = {y2, y0, y1};
+      for (int k = 0; k < 3; ++k) {
+        Edge& e = edge[k];
+        e.ax = ax[k];
+        e.ay = ay[k];
+        e.dx = bx[k] - ax[k];
+        e.dy = by[k] - ay[k];
+        e.least = OwnsEdgeSamples(e.dx, e.dy) ? 0.0 : std::numeric_limits<double>::denorm_min();
+      }
     }
-    Eigen::Vector3d pt[3] = {Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero(),
-                             Eigen::Vector3d::Zero()};
-    Eigen::Vector3d nm[3] = {Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero(),
-                             Eigen::Vector3d::Zero()};
-    if (with_shade) {
-      pt[0] = point[i0];
-      pt[1] = point[i1];
-      pt[2] = point[i2];
+    const double inv_z0 = image[i0].inv_z, inv_z1 = image[i1].inv_z, inv_z2 = image[i2].inv_z;
+    Corners c;
+    if (kUv) {
+      c.uv[0] = mesh.uvs[i0];
+      c.uv[1] = mesh.uvs[i1];
+      c.uv[2] = mesh.uvs[i2];
+    }
+    if (kShade) {
+      c.pt[0] = vx.point[i0];
+      c.pt[1] = vx.point[i1];
+      c.pt[2] = vx.point[i2];
       if (vertex_normals) {
-        nm[0] = normal[i0];
-        nm[1] = normal[i1];
-        nm[2] = normal[i2];
+        c.nm[0] = vx.normal[i0];
+        c.nm[1] = vx.normal[i1];
+        c.nm[2] = vx.normal[i2];
       } else {
-        nm[0] = nm[1] = nm[2] = face_normal;
+        c.nm[0] = c.nm[1] = c.nm[2] = face_normal;
       }
     }
 
     for (int y = y_min; y <= y_max; ++y) {
+      const double yd = y;
+      const double r0 = edge[0].Row(yd), r1 = edge[1].Row(yd), r2 = edge[2].Row(yd);
+      const size_t row_start = size_t(y) * w;
       for (int x = x_min; x <= x_max; ++x) {
-        double e[3];
-        bool inside = true;
-        for (int k = 0; k < 3; ++k) {
-          e[k] = (b[k].x() - a[k].x()) * (y - a[k].y()) - (b[k].y() - a[k].y()) * (x - a[k].x());
-          if (e[k] < 0 || (e[k] == 0 && !owns[k])) {
-            inside = false;
-            break;
-          }
-        }
-        if (!inside) continue;
+        const double e0 = edge[0].At(r0, x);
+        const double e1 = edge[1].At(r1, x);
+        const double e2 = edge[2].At(r2, x);
+        if (!(edge[0].Passes(e0) & edge[1].Passes(e1) & edge[2].Passes(e2))) continue;
         // Screen-space barycentrics; 1/z is affine in the image, so the
         // perspective-correct weights are b_k / z_k renormalised.
-        const double w0 = e[0] / area * inv_z[0];
-        const double w1 = e[1] / area * inv_z[1];
-        const double w2 = e[2] / area * inv_z[2];
+        const double w0 = e0 / area * inv_z0;
+        const double w1 = e1 / area * inv_z1;
+        const double w2 = e2 / area * inv_z2;
         const double z = 1.0 / (w0 + w1 + w2);
-        const size_t index = size_t(y) * w + x;
-        if (!(z < buffers->depth[index])) continue;
-        buffers->depth[index] = static_cast<float>(z);
-        buffers->link[index] = link_index;
-        if (with_triangle) buffers->triangle[index] = static_cast<int>(t);
-        if (with_uv) {
-          const Eigen::Vector2d t = (w0 * uv[0] + w1 * uv[1] + w2 * uv[2]) * z;
-          buffers->u[index] = static_cast<float>(t.x());
-          buffers->v[index] = static_cast<float>(t.y());
+        const size_t index = row_start + x;
+        const double nearest = out.link[index] < 0 ? kInfinity : double(out.depth[index]);
+        if (!(z < nearest)) continue;
+        out.depth[index] = static_cast<float>(z);
+        out.link[index] = link_index;
+        if (out.triangle) out.triangle[index] = static_cast<int>(t);
+        if (kUv) {
+          const Eigen::Vector2d s = (w0 * c.uv[0] + w1 * c.uv[1] + w2 * c.uv[2]) * z;
+          out.u[index] = static_cast<float>(s.x());
+          out.v[index] = static_cast<float>(s.y());
         }
-        if (with_shade) {
+        if (kShade) {
           // The perspective-correct point and normal are these sums times z;
           // that positive factor cancels in the normalised dot product.
-          const Eigen::Vector3d q = w0 * pt[0] + w1 * pt[1] + w2 * pt[2];
-          const Eigen::Vector3d m = w0 * nm[0] + w1 * nm[1] + w2 * nm[2];
+          const Eigen::Vector3d q = w0 * c.pt[0] + w1 * c.pt[1] + w2 * c.pt[2];
+          const Eigen::Vector3d m = w0 * c.nm[0] + w1 * c.nm[1] + w2 * c.nm[2];
           const double norms = std::sqrt(q.squaredNorm() * m.squaredNorm());
           const double cosine = norms > 0 ? -q.dot(m) / norms : 0.0;
-          buffers->shade[index] =
-              static_cast<float>(ambient + (1 - ambient) * std::max(0.0, cosine));
+          out.shade[index] = static_cast<float>(ambient + (1 - ambient) * std::max(0.0, cosine));
         }
       }
     }
   }
 }
 
+// Fills the target's planes that are not null; the Lambert factor (with
+// `ambient`) only when it has a shade plane.
+void RasteriseLink(const Camera& camera, const TriangleMesh& mesh, const Rigid3d& cam_from_link,
+                   int link_index, double near_plane, double ambient, const RasterTarget& out) {
+  const size_t n = mesh.vertices.size();
+  const bool with_uv = out.u != nullptr && mesh.HasUvs();
+  const bool with_shade = out.shade != nullptr;
+  const bool vertex_normals = with_shade && mesh.HasNormals();
+  ProjectedVertices& vx = ThreadVertices();
+  vx.image.resize(n);
+  vx.point.resize(with_shade ? n : 0);
+  vx.normal.resize(vertex_normals ? n : 0);
+  for (size_t i = 0; i < n; ++i) {
+    const Eigen::Vector3d p = cam_from_link * mesh.vertices[i];
+    ProjectedVertex& v = vx.image[i];
+    v.inv_z = 1.0 / p.z();
+    if (p.z() >= near_plane) {  // also false for a NaN depth, whose pixel is NaN anyway
+      const Eigen::Vector2d pixel = camera.Project(p);
+      v.x = pixel.x();
+      v.y = pixel.y();
+    } else {
+      v.x = v.y = std::numeric_limits<double>::quiet_NaN();
+    }
+    if (with_shade) vx.point[i] = p;
+    if (vertex_normals) vx.normal[i] = cam_from_link.rotation * mesh.normals[i];
+  }
+  if (with_shade) {
+    if (with_uv) {
+      RasteriseTriangles<true, true>(mesh, vx, link_index, ambient, vertex_normals, out);
+    } else {
+      RasteriseTriangles<false, true>(mesh, vx, link_index, ambient, vertex_normals, out);
+    }
+  } else if (with_uv) {
+    RasteriseTriangles<true, false>(mesh, vx, link_index, ambient, false, out);
+  } else {
+    RasteriseTriangles<false, false>(mesh, vx, link_index, ambient, false, out);
+  }
+}
+
 void Rasterise(const Camera& camera, const Model& model, const ModelPose& pose, double near_plane,
-               double ambient, SampleBuffers* buffers) {
+               double ambient, const RasterTarget& out) {
   MIMIC_CHECK(pose.cam_from_link.size() == model.links.size());
   for (size_t l = 0; l < model.links.size(); ++l) {
     RasteriseLink(camera, model.links[l].mesh, pose.cam_from_link[l], static_cast<int>(l),
-                  near_plane, ambient, buffers);
+                  near_plane, ambient, out);
   }
 }
 
@@ -245,7 +353,8 @@ RenderOutput Renderer::Render(const Model& model, const ModelPose& pose,
   SampleBuffers& samples = ThreadBuffers();
   const bool shaded = options_.lambert_shading;
   samples.Reset(width * s, height * s, /*with_uv=*/true, /*with_triangle=*/false, shaded);
-  Rasterise(camera_.Scaled(s), model, pose, options_.near_plane, options_.ambient, &samples);
+  Rasterise(camera_.Scaled(s), model, pose, options_.near_plane, options_.ambient,
+            TargetOf(&samples));
 
   std::vector<cv::Mat> textures(model.links.size());
   std::vector<cv::Vec3f> colors(model.links.size());
@@ -309,21 +418,45 @@ RenderOutput Renderer::Render(const Model& model, const ModelPose& pose,
 
 void Renderer::RenderDepth(const Model& model, const ModelPose& pose, cv::Mat* depth,
                            cv::Mat* link_id, cv::Mat* triangle_id) const {
+  MIMIC_CHECK(pose.cam_from_link.size() == model.links.size());
+  const int width = camera_.width;
+  const int height = camera_.height;
+  depth->create(height, width, CV_32F);
+  link_id->create(height, width, CV_32S);
+  if (triangle_id) triangle_id->create(height, width, CV_32S);
+  if (depth->isContinuous() && link_id->isContinuous() &&
+      (!triangle_id || triangle_id->isContinuous())) {
+    // Straight into the outputs, cleared to the background (depth 0, ids -1:
+    // all bits zero and all bits one): no frame-sized copy.
+    const size_t samples = size_t(width) * height;
+    if (samples > 0) {
+      std::memset(depth->data, 0, samples * sizeof(float));
+      std::memset(link_id->data, 0xff, samples * sizeof(int));
+      if (triangle_id) std::memset(triangle_id->data, 0xff, samples * sizeof(int));
+    }
+    RasterTarget target;
+    target.width = width;
+    target.height = height;
+    target.depth = depth->ptr<float>();
+    target.link = link_id->ptr<int>();
+    target.triangle = triangle_id ? triangle_id->ptr<int>() : nullptr;
+    Rasterise(camera_, model, pose, options_.near_plane, options_.ambient, target);
+    return;
+  }
+  // Outputs that are views into larger images: through the buffers.
   SampleBuffers& samples = ThreadBuffers();
-  samples.Reset(camera_.width, camera_.height, /*with_uv=*/false, triangle_id != nullptr);
-  Rasterise(camera_, model, pose, options_.near_plane, options_.ambient, &samples);
-  depth->create(camera_.height, camera_.width, CV_32F);
-  link_id->create(camera_.height, camera_.width, CV_32S);
-  if (triangle_id) triangle_id->create(camera_.height, camera_.width, CV_32S);
-  for (int y = 0; y < camera_.height; ++y) {
+  samples.Reset(width, height, /*with_uv=*/false, triangle_id != nullptr);
+  Rasterise(camera_, model, pose, options_.near_plane, options_.ambient, TargetOf(&samples));
+  for (int y = 0; y < height; ++y) {
     float* depth_row = depth->ptr<float>(y);
     int* link_row = link_id->ptr<int>(y);
-    for (int x = 0; x < camera_.width; ++x) {
-      const size_t index = size_t(y) * camera_.width + x;
+    int* triangle_row = triangle_id ? triangle_id->ptr<int>(y) : nullptr;
+    for (int x = 0; x < width; ++x) {
+      const size_t index = size_t(y) * width + x;
       const int l = samples.link[index];
       link_row[x] = l;
       depth_row[x] = l < 0 ? 0.f : samples.depth[index];
-      if (triangle_id) triangle_id->at<int>(y, x) = l < 0 ? -1 : samples.triangle[index];
+      if (triangle_row) triangle_row[x] = l < 0 ? -1 : samples.triangle[index];
     }
   }
 }

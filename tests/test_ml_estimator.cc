@@ -140,12 +140,28 @@ const Scene& TheScene() {
   return *scene;
 }
 
-LinkMotion EstimateRoot(const cv::Mat& frame, EstimateSummary* summary) {
+LinkMotion EstimateRoot(const cv::Mat& frame, EstimateSummary* summary,
+                        const EstimatorOptions* options = nullptr) {
   const Scene& s = TheScene();
   LinkMotion motion;
   *summary = EstimateLinkMotion(s.Pyramid(frame), s.Observations(kUpperArm), s.Shoulder(),
-                                /*estimate_translation=*/true, s.options.estimator, &motion);
+                                /*estimate_translation=*/true,
+                                options ? *options : s.options.estimator, &motion);
   return motion;
+}
+
+// The seed's Gaussian likelihood, for the tests of the estimator's basin
+// from no motion at all: with Huber's loss (the default, 2 sigma) nearly
+// every point starts beyond the threshold and the solve converges slowly
+// (measured: the 15 px shift below needs more than 40 iterations; the
+// tracker starts from its prediction and retries a failed estimate).
+const EstimatorOptions& Gaussian() {
+  static const EstimatorOptions options = [] {
+    EstimatorOptions o = TheScene().options.estimator;
+    o.huber_threshold = 0;
+    return o;
+  }();
+  return options;
 }
 
 LinkMotion EstimateChild(const cv::Mat& frame, EstimateSummary* summary) {
@@ -224,7 +240,7 @@ TEST(MlEstimatorTest, CoarseToFineRecoversALargerMotion) {
   ModelPose pose = s.pose_a;
   for (Rigid3d& t : pose.cam_from_link) t = motion * t;
   EstimateSummary summary;
-  const LinkMotion m = EstimateRoot(s.Frame(pose, s.look, 6), &summary);
+  const LinkMotion m = EstimateRoot(s.Frame(pose, s.look, 6), &summary, &Gaussian());
   ASSERT_TRUE(summary.usable) << summary.message;
   // Measured: 1.07 mrad, 0.046 mm lateral.
   EXPECT_LT((m.rotation - rotation).norm(), 1.5 * kRootRotationTolerance);
@@ -255,7 +271,7 @@ TEST(MlEstimatorTest, FollowsAShiftedImage) {
   cv::warpAffine(s.frame_b, shifted, shift, s.frame_b.size(), cv::INTER_LINEAR,
                  cv::BORDER_REPLICATE);
   EstimateSummary summary;
-  const LinkMotion m = EstimateRoot(shifted, &summary);
+  const LinkMotion m = EstimateRoot(shifted, &summary, &Gaussian());
   ASSERT_TRUE(summary.usable) << summary.message;
   // Measured: 16.8 mrad and 35 mm from the true motion; the joints 14.9 px right of it.
   EXPECT_GT((m.rotation - kRootRotation).norm(), 5 * kRootRotationTolerance);
@@ -285,6 +301,46 @@ TEST(MlEstimatorTest, DoesNotFitADifferentlyTexturedImage) {
   EXPECT_GT(summary.residual_rms, 10 * right.residual_rms);
   EXPECT_GT(summary.residual_rms, s.options.lost_residual_rms);  // the tracker would call it lost
   EXPECT_GT((m.rotation - kRootRotation).norm(), 5 * kRootRotationTolerance);
+}
+
+// Frame B with a bright patch (a specular spot, an occluding hand) over a
+// fifth of the upper arm's points: the Gaussian likelihood bends the
+// estimate to fit it, Huber's loss (the default, 2 sigma) weighs it down.
+TEST(MlEstimatorTest, HubersLossKeepsAPartlyCoveredLinkWhereTheGaussianBends) {
+  const Scene& s = TheScene();
+  const std::vector<PointObservation> points = s.Observations(kUpperArm);
+  // The patch: a disc around the point a fifth of the way along the arm's
+  // points in image x, over about 20 % of them.
+  std::vector<double> xs;
+  for (const PointObservation& p : points) xs.push_back(s.camera.Project(p.point).x());
+  std::sort(xs.begin(), xs.end());
+  cv::Mat covered = s.frame_b.clone();
+  const cv::Point centre(int(xs[xs.size() / 10]), int(s.camera.Project(s.Shoulder()).y()));
+  cv::circle(covered, centre, 28, cv::Scalar(235), cv::FILLED);
+  int inside = 0;
+  for (const PointObservation& p : points) {
+    inside += (s.camera.Project(p.point) - Eigen::Vector2d(centre.x, centre.y)).norm() < 28;
+  }
+  ASSERT_GT(inside, int(points.size()) / 8);
+  ASSERT_LT(inside, int(points.size()) / 3);
+  auto error = [&](double huber) {
+    EstimatorOptions options = s.options.estimator;
+    options.huber_threshold = huber;
+    LinkMotion m;
+    const EstimateSummary summary = EstimateLinkMotion(s.Pyramid(covered), points, s.Shoulder(),
+                                                       /*estimate_translation=*/true, options, &m);
+    EXPECT_TRUE(summary.usable) << summary.message;
+    // The image error the motion makes at the arm's far end, pixels.
+    const Eigen::Vector3d end =
+        s.pose_a.cam_from_link[kUpperArm] * Eigen::Vector3d(0, 0, s.model.links[kUpperArm].length);
+    return (s.camera.Project(ApplyLinkMotion(m.rotation, m.translation, s.Shoulder(), end)) -
+            s.camera.Project(ApplyLinkMotion(kRootRotation, kRootTranslation, s.Shoulder(), end)))
+        .norm();
+  };
+  // Measured: 328 of 1140 points covered; 4.34 px with the Gaussian, 0.09 px with Huber's.
+  const double gaussian = error(0), huber = error(EstimatorOptions().huber_threshold);
+  EXPECT_GT(gaussian, 2.0);
+  EXPECT_LT(huber, 0.3);
 }
 
 // Right Jacobian of SO(3), written independently of ml_estimator.cc:

@@ -18,7 +18,9 @@ namespace {
 struct Sample {
   double x, y;
 };
-double Model(const double* p, double x) { return p[0] * std::exp(p[1] * x) + p[2] * std::sin(p[3] * x) + p[4]; }
+double Model(const double* p, double x) {
+  return p[0] * std::exp(p[1] * x) + p[2] * std::sin(p[3] * x) + p[4];
+}
 
 std::vector<Sample> Samples(int outliers) {
   std::mt19937 rng(7);
@@ -108,11 +110,10 @@ Outcome WithCeres(const std::vector<Sample>& samples, std::vector<double> x, dou
   options.gradient_tolerance = 1e-14;
   ceres::Solver::Summary summary;
   ceres::Solve(options, &problem, &summary);
-  const SolverTermination termination = summary.termination_type == ceres::CONVERGENCE
-                                            ? SolverTermination::kConvergence
-                                        : summary.termination_type == ceres::NO_CONVERGENCE
-                                            ? SolverTermination::kNoConvergence
-                                            : SolverTermination::kFailure;
+  const SolverTermination termination =
+      summary.termination_type == ceres::CONVERGENCE      ? SolverTermination::kConvergence
+      : summary.termination_type == ceres::NO_CONVERGENCE ? SolverTermination::kNoConvergence
+                                                          : SolverTermination::kFailure;
   return {x, summary.num_successful_steps + summary.num_unsuccessful_steps, termination};
 }
 
@@ -156,9 +157,9 @@ void ExpectSame(const Outcome& ceres, const Outcome& ours) {
 
 TEST(SmallLeastSquares, TakesCeresStepsFromAFarStart) {
   const std::vector<Sample> samples = Samples(0);
-  for (const std::vector<double>& start : {std::vector<double>{1, -1, 1, 2, 0},
-                                           std::vector<double>{0.5, 0, 0.1, 2.6, 1},
-                                           std::vector<double>{3, -2, -0.5, 1.8, -1}}) {
+  for (const std::vector<double>& start :
+       {std::vector<double>{1, -1, 1, 2, 0}, std::vector<double>{0.5, 0, 0.1, 2.6, 1},
+        std::vector<double>{3, -2, -0.5, 1.8, -1}}) {
     const Outcome ceres = WithCeres(samples, start, 0, nullptr, nullptr);
     ASSERT_GT(ceres.iterations, 3);  // a real solve, not one step
     ExpectSame(ceres, Ours(samples, start, 0, nullptr, nullptr));

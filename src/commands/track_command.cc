@@ -141,8 +141,8 @@ int RunTrackCommand(int argc, char** argv, const CameraHooks& given_hooks) {
       ->type_name("S")
       ->check(commands::NumberIn(0, 1e6, /*min_open=*/true));
   app.add_option("--huber", t.estimator.huber_threshold,
-                 "robust loss: Huber's beyond this many sigmas (default 0 = off, the Gaussian "
-                 "likelihood)")
+                 "robust loss: Huber's beyond this many sigmas (default 2; 0 = off, the seed's "
+                 "Gaussian likelihood)")
       ->type_name("K")
       ->check(commands::NumberIn(0, 1e6));
   app.add_option("--exposure", o.exposure,

@@ -168,6 +168,7 @@ class LinkResiduals {
   }
 
   const ParameterLayout& layout() const { return layout_; }
+  size_t size() const { return packed_.size(); }
 
   // VISIT(i, inside, r, row) for every point at parameters X, with row the
   // Jacobian row (layout().size entries) when JACOBIAN; a point outside the
@@ -353,8 +354,9 @@ std::vector<double> InverseSigmas(const ImagePyramid& frame, int level,
     const Eigen::Vector3d moved = rotation * (p.point - center) + center + motion.translation;
     // IntensityErrorVariance with the moved point's Sigma_P (R Sigma_P R^T)
     // and normal (R n): the same with the gradient turned back, g^T J_pi R.
-    const Eigen::Vector3d g = rotation.transpose() * (ProjectionJacobian(camera, moved).transpose() *
-                                                      p.source->gradient[level]);
+    const Eigen::Vector3d g =
+        rotation.transpose() *
+        (ProjectionJacobian(camera, moved).transpose() * p.source->gradient[level]);
     const double along_normal = g.dot(p.normal);
     double variance = noise + shape * along_normal * along_normal;
     if (options.use_position_error) variance += g.dot(p.position_covariance * g);

@@ -115,7 +115,8 @@ struct LineSample {
 inline double InterpolatedMinimum(const LineSample* samples, int count, double lo, double hi) {
   if (!samples[1].value_valid) return std::clamp(0.5 * samples[1].x, lo, hi);
   int constraints = 0;
-  for (int i = 0; i < count; ++i) constraints += int(samples[i].value_valid) + int(samples[i].gradient_valid);
+  for (int i = 0; i < count; ++i)
+    constraints += int(samples[i].value_valid) + int(samples[i].gradient_valid);
   const int degree = constraints - 1;
   Eigen::MatrixXd lhs = Eigen::MatrixXd::Zero(constraints, constraints);
   Eigen::VectorXd rhs = Eigen::VectorXd::Zero(constraints);
@@ -251,8 +252,8 @@ SmallSolveResult SolveSmallLeastSquares(Evaluate&& evaluate, const SmallSolveOpt
       result.termination = SolverTermination::kNoConvergence;
       return result;
     }
-    if (last_step_successful &&
-        (*x - project(*x - at_x.jtr)).template lpNorm<Eigen::Infinity>() <= options.gradient_tolerance) {
+    if (last_step_successful && (*x - project(*x - at_x.jtr)).template lpNorm<Eigen::Infinity>() <=
+                                    options.gradient_tolerance) {
       result.termination = SolverTermination::kConvergence;
       return result;
     }
@@ -364,9 +365,9 @@ SmallSolveResult SolveSmallLeastSquares(Evaluate&& evaluate, const SmallSolveOpt
       x_norm = x->norm();
       at_x = candidate;
       at_x.Symmetrise();
-      radius = std::min(
-          kMaxRadius,
-          radius / std::max(1.0 / 3.0, 1.0 - std::pow(2.0 * relative_decrease - 1.0, 3)));
+      radius =
+          std::min(kMaxRadius,
+                   radius / std::max(1.0 / 3.0, 1.0 - std::pow(2.0 * relative_decrease - 1.0, 3)));
       decrease_factor = 2;
       last_step_successful = true;
     } else {

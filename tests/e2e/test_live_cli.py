@@ -150,15 +150,15 @@ class LiveCameraTest:
 
     def test_camera_faster_than_the_tracker_drops_frames_with_bounded_latency(self):
         out = self.out()
-        # 300 fps: a frame every 3.3 ms against about 8 ms of tracking, so
-        # every frame tracked has some dropped before it (at 200 fps, once
-        # tracking took 8 ms instead of 10, a third of the frames had none;
-        # at 400 fps, with 10 ms, the motion between the frames tracked was
-        # large enough, on a busy machine, to cost searches and lose
-        # frames). The first frame is held (the person still) while the
-        # tracker initialises.
+        # 700 fps: a frame every 1.4 ms against about 3.5 ms of tracking, so
+        # every frame tracked has some dropped before it (at 300 fps, once
+        # tracking took 3.5 ms instead of 8, three quarters of the frames had
+        # none; at 200 fps, with 8 ms instead of 10, a third; at 400 fps with
+        # 10 ms, the motion between the frames tracked was large enough, on a
+        # busy machine, to cost searches and lose frames). The first frame is
+        # held (the person still) while the tracker initialises.
         result = run_fake(self.fake_args(extra=["--first", "300", "--hold-first", "200",
-                                                "--stop-after", "500"], fps=300),
+                                                "--stop-after", "500"], fps=700),
                           self.track_args(out))
         self.assert_camera_error(result, EXIT_STOPPED)
         stats = self.assert_complete_outputs(out)

@@ -48,7 +48,12 @@ struct EstimatorOptions {
   int max_iterations = 20;         // Ceres iterations per solve
   int reweightings = 2;            // extra solves at full resolution with sigma_i recomputed
   double update_tolerance = 1e-7;  // stop re-weighting below this change (rad, m)
-  double huber_threshold = 0;      // in sigmas; 0 = the pure Gaussian ML estimate
+  // Huber's loss beyond this many sigmas (of the error model's sigma_i):
+  // points that no motion explains (background at an outline, an occluder,
+  // a specular spot) count linearly, not squared. 0 = the pure Gaussian ML
+  // estimate, the seed's. 2: measured best on the robustness benchmark
+  // (README, Keeping the track).
+  double huber_threshold = 2;
   // Estimate an Illumination with the motion (EstimateLinkMotion's
   // ILLUMINATION); false keeps gain 1, bias 0 and no shading, the seed's
   // likelihood.

@@ -56,6 +56,17 @@ target_link_libraries(bench_capture PRIVATE mimic::mimic mimic_warnings benchmar
 add_test(NAME bench.capture COMMAND bench_capture --benchmark_min_time=0.002)
 # A benchmark that SkipWithError()s (a lost frame, a wrong format) does not change the exit code.
 set_tests_properties(bench.capture PROPERTIES FAIL_REGULAR_EXPRESSION "ERROR OCCURRED")
+# The tracker's cost per frame (Google Benchmark): its steps on seed_arm, chains of 2 to 16 links
+# and point budgets of 500 to 4000 per link; see bench_tracker.cc for a measuring run. The test
+# only checks that it builds and that every frame it times is tracked (each benchmark times one
+# or two frames; the frames' rendering and the initialisations make most of its few seconds).
+add_executable(bench_tracker bench_tracker.cc)
+target_link_libraries(bench_tracker PRIVATE mimic::mimic mimic_warnings benchmark::benchmark
+  GTest::gtest opencv_imgproc opencv_imgcodecs)
+target_compile_definitions(bench_tracker PRIVATE ${MIMIC_TEST_DEFINITIONS})
+add_test(NAME bench.tracker COMMAND bench_tracker --benchmark_min_time=0.002)
+# A lost frame SkipWithError()s, which does not change the exit code.
+set_tests_properties(bench.tracker PROPERTIES FAIL_REGULAR_EXPRESSION "ERROR OCCURRED")
 # mimic-track on a fake camera, for tests/e2e/test_live_cli.py.
 add_executable(fake_camera_track fake_camera_track.cc fake_v4l2_device.cc)
 target_link_libraries(fake_camera_track PRIVATE mimic::commands mimic_warnings opencv_imgproc opencv_imgcodecs)

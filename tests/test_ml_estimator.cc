@@ -343,6 +343,37 @@ TEST(MlEstimatorTest, HubersLossKeepsAPartlyCoveredLinkWhereTheGaussianBends) {
   EXPECT_LT(huber, 0.3);
 }
 
+// A frame that cuts the upper arm in half: the points past its edge and
+// those within 2 px inside it (where the bicubic would read clamped
+// values) are not compared, and points_in_image counts the others.
+TEST(MlEstimatorTest, PointsNearOrPastTheImageEdgeAreNotCompared) {
+  const Scene& s = TheScene();
+  const std::vector<PointObservation> points = s.Observations(kUpperArm);
+  std::vector<double> xs;
+  for (const PointObservation& p : points) xs.push_back(s.camera.Project(p.point).x());
+  std::sort(xs.begin(), xs.end());
+  Camera cut = s.camera;
+  cut.width = int(xs[xs.size() / 2]);
+  const cv::Mat frame = s.frame_b.colRange(0, cut.width).clone();
+  const ImagePyramid pyramid(frame, cut, s.options.pyramid_levels, /*with_gradients=*/false,
+                             s.options.smoothing_sigma);
+  LinkMotion m;
+  const EstimateSummary summary =
+      EstimateLinkMotion(pyramid, points, s.Shoulder(),
+                         /*estimate_translation=*/true, s.options.estimator, &m);
+  ASSERT_TRUE(summary.usable) << summary.message;
+  int inside = 0, near_edge = 0;
+  for (const PointObservation& p : points) {
+    const Eigen::Vector2d px =
+        cut.Project(ApplyLinkMotion(m.rotation, m.translation, s.Shoulder(), p.point));
+    inside += cut.Contains(px, 2.0);
+    near_edge += cut.Contains(px, -2.0) && !cut.Contains(px, 2.0);
+  }
+  EXPECT_GT(near_edge, 20);  // the band the estimator leaves out
+  EXPECT_EQ(summary.points_in_image, inside);
+  EXPECT_LT((m.rotation - kRootRotation).norm(), 3 * kRootRotationTolerance);
+}
+
 // Right Jacobian of SO(3), written independently of ml_estimator.cc:
 // R(w + d) = R(w) Exp(Jr(w) d) to first order in d.
 Eigen::Matrix3d RightJacobian(const Eigen::Vector3d& w) {

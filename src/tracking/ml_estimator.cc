@@ -212,7 +212,7 @@ class LinkResiduals {
       } else {
         projected = ProjectWithJacobian(camera_, moved, &pixel, &d_pixel);
       }
-      if (!projected || !camera_.Contains(pixel, -kBorder)) {
+      if (!projected || !camera_.Contains(pixel, kBorder)) {
         if (jacobian) std::fill(row, row + l.size, 0.0);
         visit(i, false, 0.0, row);
         continue;

@@ -303,17 +303,23 @@ TEST(MlEstimatorTest, DoesNotFitADifferentlyTexturedImage) {
   EXPECT_GT((m.rotation - kRootRotation).norm(), 5 * kRootRotationTolerance);
 }
 
+// The image x of POINTS at frame A, in increasing order.
+std::vector<double> SortedImageX(const std::vector<PointObservation>& points) {
+  std::vector<double> xs;
+  for (const PointObservation& p : points) xs.push_back(TheScene().camera.Project(p.point).x());
+  std::sort(xs.begin(), xs.end());
+  return xs;
+}
+
 // Frame B with a bright patch (a specular spot, an occluding hand) over a
-// fifth of the upper arm's points: the Gaussian likelihood bends the
+// quarter of the upper arm's points: the Gaussian likelihood bends the
 // estimate to fit it, Huber's loss (the default, 2 sigma) weighs it down.
 TEST(MlEstimatorTest, HubersLossKeepsAPartlyCoveredLinkWhereTheGaussianBends) {
   const Scene& s = TheScene();
   const std::vector<PointObservation> points = s.Observations(kUpperArm);
-  // The patch: a disc around the point a fifth of the way along the arm's
-  // points in image x, over about 20 % of them.
-  std::vector<double> xs;
-  for (const PointObservation& p : points) xs.push_back(s.camera.Project(p.point).x());
-  std::sort(xs.begin(), xs.end());
+  // The patch: a disc around the point a tenth of the way along the arm's
+  // points in image x, over a quarter of them.
+  const std::vector<double> xs = SortedImageX(points);
   cv::Mat covered = s.frame_b.clone();
   const cv::Point centre(int(xs[xs.size() / 10]), int(s.camera.Project(s.Shoulder()).y()));
   cv::circle(covered, centre, 28, cv::Scalar(235), cv::FILLED);
@@ -349,9 +355,7 @@ TEST(MlEstimatorTest, HubersLossKeepsAPartlyCoveredLinkWhereTheGaussianBends) {
 TEST(MlEstimatorTest, PointsNearOrPastTheImageEdgeAreNotCompared) {
   const Scene& s = TheScene();
   const std::vector<PointObservation> points = s.Observations(kUpperArm);
-  std::vector<double> xs;
-  for (const PointObservation& p : points) xs.push_back(s.camera.Project(p.point).x());
-  std::sort(xs.begin(), xs.end());
+  const std::vector<double> xs = SortedImageX(points);
   Camera cut = s.camera;
   cut.width = int(xs[xs.size() / 2]);
   const cv::Mat frame = s.frame_b.colRange(0, cut.width).clone();

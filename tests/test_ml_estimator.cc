@@ -764,6 +764,97 @@ TEST(EstimateSummaryTest, TooFewPointsIsNotUsable) {
   EXPECT_FALSE(summary.message.empty());
 }
 
+// The scene's two links as one chain, from no motion.
+std::vector<ChainLink> SceneChain(const std::vector<PointObservation>& upper_arm,
+                                  const std::vector<PointObservation>& forearm) {
+  const Scene& s = TheScene();
+  std::vector<ChainLink> chain(2);
+  chain[kUpperArm].points = &upper_arm;
+  chain[kUpperArm].center = s.Shoulder();
+  chain[kForearm].points = &forearm;
+  chain[kForearm].parent = kUpperArm;
+  chain[kForearm].center = s.Elbow();
+  chain[kForearm].joint_before_parent_motion = s.Elbow();
+  return chain;
+}
+
+TEST(MlEstimatorChainTest, OneLinkIsEstimateLinkMotion) {
+  const Scene& s = TheScene();
+  const std::vector<PointObservation> upper_arm = s.Observations(kUpperArm);
+  EstimateSummary alone;
+  const LinkMotion m = EstimateRoot(s.frame_b, &alone);
+  std::vector<ChainLink> chain = SceneChain(upper_arm, upper_arm);
+  chain.resize(1);
+  EstimateChainMotion(s.Pyramid(s.frame_b), s.options.estimator, 0, &chain);
+  EXPECT_EQ(chain[0].motion.rotation, m.rotation);
+  EXPECT_EQ(chain[0].motion.translation, m.translation);
+  EXPECT_EQ(chain[0].summary.iterations, alone.iterations);
+  EXPECT_EQ(chain[0].summary.covariance, alone.covariance);
+}
+
+// Frame D: the root's motion moves the whole arm and the forearm turns about
+// the moved elbow as well.
+TEST(MlEstimatorChainTest, RecoversTheRootsMotionAndTheForearmsTurnInOneSolve) {
+  const Scene& s = TheScene();
+  ModelPose both = s.pose_root;
+  const Eigen::Vector3d moved_elbow = both.cam_from_link[kForearm].translation;
+  both.cam_from_link[kForearm] =
+      LinkMotionTransform(kChildRotation, Eigen::Vector3d::Zero(), moved_elbow) *
+      both.cam_from_link[kForearm];
+  const cv::Mat frame_d = s.Frame(both, s.look, 4);
+  const LinkMotion truth =
+      MotionBetween(s.pose_a.cam_from_link[kForearm], both.cam_from_link[kForearm]);
+  const std::vector<PointObservation> upper_arm = s.Observations(kUpperArm);
+  const std::vector<PointObservation> forearm = s.Observations(kForearm);
+  std::vector<ChainLink> chain = SceneChain(upper_arm, forearm);
+  EstimateChainMotion(s.Pyramid(frame_d), s.options.estimator, 0, &chain);
+  for (const ChainLink& link : chain) ASSERT_TRUE(link.summary.usable) << link.summary.message;
+  // Measured: 0.44 mrad, 0.035 mm lateral, 0.11 mm in depth. With the sign
+  // of the joint's derivative by the parent's rotation flipped, 1.38 mrad.
+  const Eigen::Vector3d dw = chain[kUpperArm].motion.rotation - kRootRotation;
+  const Eigen::Vector3d dt = chain[kUpperArm].motion.translation - kRootTranslation;
+  EXPECT_LT(dw.norm(), 1e-3) << dw.transpose();
+  EXPECT_LT(Lateral(dt), kRootLateralTolerance) << dt.transpose();
+  EXPECT_LT(std::fabs(dt.z()), kRootDepthTolerance) << dt.transpose();
+  // The forearm's joint rides on the upper arm's estimate: its translation
+  // is the root's motion applied to the elbow, exactly.
+  const Eigen::Vector3d elbow =
+      LinkMotionTransform(chain[kUpperArm].motion.rotation, chain[kUpperArm].motion.translation,
+                          s.Shoulder()) *
+      s.Elbow();
+  EXPECT_LT((s.Elbow() + chain[kForearm].motion.translation - elbow).norm(), 1e-12);
+  // Measured: 0.92 mrad, the elbow 0.12 mm off.
+  const Eigen::Vector3d dc = chain[kForearm].motion.rotation - truth.rotation;
+  EXPECT_LT(dc.norm(), kChildRotationTolerance) << dc.transpose();
+  EXPECT_LT((chain[kForearm].motion.translation - truth.translation).norm(),
+            kRootLateralTolerance + kRootDepthTolerance);
+  EXPECT_LT(chain[kForearm].summary.residual_rms, 3.0);
+  // One solve: the same effort and ending for both.
+  EXPECT_EQ(chain[kUpperArm].summary.iterations, chain[kForearm].summary.iterations);
+  // The forearm's covariance carries the upper arm's: its joint's position
+  // is uncertain too, and most of all in depth.
+  const Eigen::Matrix<double, 6, 6>& forearm_covariance = chain[kForearm].summary.covariance;
+  EXPECT_TRUE(IsSymmetricPositiveDefinite(forearm_covariance)) << forearm_covariance;
+  EXPECT_GT(forearm_covariance(5, 5), forearm_covariance(3, 3));
+  EXPECT_TRUE(IsSymmetricPositiveDefinite(chain[kUpperArm].summary.covariance));
+}
+
+TEST(MlEstimatorChainTest, ALinkWithTooFewPointsStopsTheWholeChain) {
+  const Scene& s = TheScene();
+  const std::vector<PointObservation> upper_arm = s.Observations(kUpperArm);
+  const std::vector<PointObservation> all = s.Observations(kForearm);
+  const std::vector<PointObservation> two(all.begin(), all.begin() + 2);
+  std::vector<ChainLink> chain = SceneChain(upper_arm, two);
+  chain[kUpperArm].motion.rotation = Eigen::Vector3d(0.1, 0.2, 0.3);
+  EstimateChainMotion(s.Pyramid(s.frame_b), s.options.estimator, 0, &chain);
+  for (const ChainLink& link : chain) {
+    EXPECT_FALSE(link.summary.usable);
+    EXPECT_EQ(link.summary.termination, SolverTermination::kNotSolved);
+    EXPECT_NE(link.summary.message.find("(link 1)"), std::string::npos) << link.summary.message;
+  }
+  EXPECT_EQ(chain[kUpperArm].motion.rotation, Eigen::Vector3d(0.1, 0.2, 0.3));  // untouched
+}
+
 // The motion.csv contract: rotation about the link's joint as it was, then the
 // joint's translation, so the motion applied to BEFORE gives AFTER.
 TEST(MotionBetweenTest, TakesTheLinkFromBeforeToAfterAboutItsJoint) {

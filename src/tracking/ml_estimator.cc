@@ -169,6 +169,7 @@ class LinkResiduals {
 
   const ParameterLayout& layout() const { return layout_; }
   size_t size() const { return packed_.size(); }
+  double weight(size_t i) const { return packed_[i].weight; }  // 1 / sigma_i
 
   // VISIT(i, inside, r, row) for every point at parameters X, with row the
   // Jacobian row (layout().size entries) when JACOBIAN; a point outside the
@@ -177,12 +178,13 @@ class LinkResiduals {
   void ForEach(const SolveVector& x, bool jacobian, Visit&& visit) const {
     const ParameterLayout& l = layout_;
     const Eigen::Vector3d w = x.head<3>();
-    const Eigen::Vector3d t =
-        l.translation >= 0 ? Eigen::Vector3d(x.segment<3>(l.translation)) : Eigen::Vector3d::Zero();
+    const Eigen::Vector3d t = l.translation >= 0
+                                  ? Eigen::Vector3d(x.template segment<3>(l.translation))
+                                  : Eigen::Vector3d::Zero();
     const double gain = l.gain >= 0 ? x[l.gain] : photometry_.gain;
     const double bias = l.bias >= 0 ? x[l.bias] : photometry_.bias;
     const Eigen::Vector3d light =
-        l.light >= 0 ? Eigen::Vector3d(x.segment<3>(l.light)) : photometry_.light;
+        l.light >= 0 ? Eigen::Vector3d(x.template segment<3>(l.light)) : photometry_.light;
     const Eigen::Matrix3d rotation = RotationFromVector(w);
     // d(R(w) x)/dw = -R(w) [x]x Jr(w) = -[R x]x R Jr: every derivative by
     // the rotation is (R Jr)^T times one taken in camera coordinates.
@@ -325,7 +327,8 @@ struct LightPrior {
            1 / (options.light_change_sigma * options.light_change_sigma);
   }
   // Its three residuals sqrt(information) (light - mean).
-  void AddTo(const Eigen::Vector3d& light, int at, NormalEquations* equations) const {
+  template <int Max>
+  void AddTo(const Eigen::Vector3d& light, int at, NormalEquationsOf<Max>* equations) const {
     const double sqrt_information = std::sqrt(information);
     for (int i = 0; i < 3; ++i) {
       double row[kMaxSolveParameters] = {};
@@ -381,35 +384,189 @@ inline void Loss(double s, double a, double* rho, double* rho_derivative) {
   }
 }
 
-// Solves for RESIDUALS' parameters: MOTION (translation only for a root),
-// and as its layout says, GAIN_BIAS and LIGHT in place, the light with
-// PRIOR. Returns the iterations; *termination says how it ended.
-int Solve(const LinkResiduals& residuals, double huber, LinkMotion* motion, double* gain_bias,
-          Eigen::Vector3d* light, const LightPrior* prior, int max_iterations,
-          SolverTermination* termination) {
-  const ParameterLayout& l = residuals.layout();
-  SolveVector x(l.size);
-  SmallSolveOptions options;
-  options.lower = SolveVector::Constant(l.size, -std::numeric_limits<double>::infinity());
-  options.upper = SolveVector::Constant(l.size, std::numeric_limits<double>::infinity());
-  x.head<3>() = motion->rotation;
-  if (l.translation >= 0) x.segment<3>(l.translation) = motion->translation;
-  if (l.gain >= 0) {
-    x[l.gain] = gain_bias[0];
-    // A gain near zero would fit any uniform patch (a model flung far away
-    // projects into one): brightness may change, not vanish.
-    options.lower[l.gain] = kMinGain;
-    options.upper[l.gain] = 1 / kMinGain;
-    options.bounded = true;
+// What the chain's solve carries for each link from level to level: the
+// motion (a child's translation is its joint's displacement) and the
+// photometry (gain, bias and light; estimated or given).
+struct LinkState {
+  LinkMotion motion;
+  double gain_bias[2] = {1, 0};
+  Eigen::Vector3d light = Eigen::Vector3d::Zero();
+};
+
+// Where a chain's parameters sit in its parameter vector, and each link's
+// joint as a function of them. Each link owns, in order, its rotation, a
+// root's translation, then the photometry its LinkResiduals estimate, laid
+// out as there; a child's translation is not a parameter but its joint's
+// displacement D(x), its parent's motion applied to the joint.
+class ChainParameters {
+ public:
+  // LAYOUTS: each link's LinkResiduals' layout at this solve.
+  ChainParameters(const std::vector<ChainLink>& chain, const std::vector<ParameterLayout>& layouts)
+      : chain_(chain), layouts_(layouts), global_(chain.size()) {
+    for (size_t l = 0; l < chain.size(); ++l) {
+      const ParameterLayout& local = layouts[l];
+      global_[l].assign(size_t(local.size), -1);
+      for (int k = 0; k < local.size; ++k) {
+        const bool displacement = chain[l].parent >= 0 && local.translation >= 0 &&
+                                  k >= local.translation && k < local.translation + 3;
+        if (!displacement) global_[l][size_t(k)] = size_++;
+      }
+    }
   }
-  if (l.bias >= 0) x[l.bias] = gain_bias[1];
-  if (l.light >= 0) {
-    MIMIC_CHECK(prior != nullptr);
-    x.segment<3>(l.light) = *light;
-    options.lower.segment<3>(l.light).setConstant(-kMaxLight);
-    options.upper.segment<3>(l.light).setConstant(kMaxLight);
-    options.bounded = true;
+  int size() const { return size_; }
+  // The global index of link L's local parameter K; -1 for a child's
+  // translation (its joint's displacement).
+  int Global(size_t l, int k) const { return global_[l][size_t(k)]; }
+  const ParameterLayout& layout(size_t l) const { return layouts_[l]; }
+
+  // A link's joint displacement at X and its derivative by the parameters
+  // it depends on (its ancestors' rotations and the root's translation).
+  struct Displacement {
+    Eigen::Vector3d value = Eigen::Vector3d::Zero();
+    std::vector<int> columns;
+    Eigen::Matrix<double, 3, Eigen::Dynamic> jacobian;  // 3 x columns.size()
+  };
+  template <typename Vector>
+  std::vector<Displacement> Displacements(const Vector& x) const {
+    std::vector<Displacement> d(chain_.size());
+    for (size_t l = 0; l < chain_.size(); ++l) {
+      const int parent = chain_[l].parent;
+      if (parent < 0) {
+        const int t = layouts_[l].translation;
+        if (t < 0) continue;
+        const int at = Global(l, t);
+        d[l].value = x.template segment<3>(at);
+        d[l].columns = {at, at + 1, at + 2};
+        d[l].jacobian = Eigen::Matrix3d::Identity();
+        continue;
+      }
+      // joint = R(w_p) (j - c_p) + c_p + D_p, less the child's centre.
+      const size_t p = size_t(parent);
+      const int w_at = Global(p, 0);
+      const Eigen::Vector3d w = x.template segment<3>(w_at);
+      const Eigen::Matrix3d rotation = RotationFromVector(w);
+      const Eigen::Vector3d arm =
+          rotation * (chain_[l].joint_before_parent_motion - chain_[p].center);
+      d[l].value = arm + chain_[p].center + d[p].value - chain_[l].center;
+      d[l].columns = d[p].columns;
+      d[l].columns.insert(d[l].columns.end(), {w_at, w_at + 1, w_at + 2});
+      d[l].jacobian.resize(3, Eigen::Index(d[l].columns.size()));
+      d[l].jacobian.leftCols(d[p].jacobian.cols()) = d[p].jacobian;
+      // d(R(w) a)/dw = -[R a]x R Jr(w).
+      d[l].jacobian.rightCols<3>() = -Hat(arm) * rotation * RightJacobian(w);
+    }
+    return d;
   }
+  // Puts link L's STATE into the chain's parameters X.
+  template <typename Vector>
+  void Pack(size_t l, const LinkState& state, Vector* x) const {
+    const ParameterLayout& local = layouts_[l];
+    x->template segment<3>(Global(l, 0)) = state.motion.rotation;
+    if (local.translation >= 0 && chain_[l].parent < 0) {
+      x->template segment<3>(Global(l, local.translation)) = state.motion.translation;
+    }
+    if (local.gain >= 0) (*x)[Global(l, local.gain)] = state.gain_bias[0];
+    if (local.bias >= 0) (*x)[Global(l, local.bias)] = state.gain_bias[1];
+    if (local.light >= 0) x->template segment<3>(Global(l, local.light)) = state.light;
+  }
+  // Link L's own parameter vector, as its LinkResiduals take it.
+  template <typename Vector>
+  SolveVector Local(size_t l, const Vector& x, const Displacement& d) const {
+    const ParameterLayout& local = layouts_[l];
+    SolveVector v(local.size);
+    for (int k = 0; k < local.size; ++k) {
+      const int g = Global(l, k);
+      v[k] = g >= 0 ? x[g] : d.value[k - local.translation];
+    }
+    return v;
+  }
+  // Adds link L's normal equations in its own parameters, M, to the
+  // chain's, through the derivative of its displacement D.
+  template <int N, int Max>
+  void Add(size_t l, const FixedNormalEquations<N>& m, const Displacement& d,
+           NormalEquationsOf<Max>* equations) const {
+    equations->cost += m.cost;
+    int own[N];
+    for (int a = 0; a < N; ++a) own[a] = Global(l, a);
+    for (int a = 0; a < N; ++a) {
+      if (own[a] < 0) continue;
+      equations->jtr[own[a]] += m.jtr[a];
+      for (int b = 0; b < N; ++b) {
+        if (own[b] >= 0) equations->jtj(own[a], own[b]) += m.jtj(a, b);
+      }
+    }
+    const int t = layouts_[l].translation;
+    if (chain_[l].parent < 0 || t < 0) return;
+    // The displacement's rows: J_D^T M_tt J_D, M_at J_D, J_D^T v_t.
+    const Eigen::Index columns = Eigen::Index(d.columns.size());
+    const Eigen::Matrix3d mtt = m.jtj.template block<3, 3>(t, t);
+    const Eigen::MatrixXd by_ancestors = d.jacobian.transpose() * mtt * d.jacobian;
+    const Eigen::VectorXd rhs = d.jacobian.transpose() * m.jtr.template segment<3>(t);
+    for (Eigen::Index a = 0; a < columns; ++a) {
+      const int ga = d.columns[size_t(a)];
+      equations->jtr[ga] += rhs[a];
+      for (Eigen::Index b = 0; b < columns; ++b) {
+        equations->jtj(ga, d.columns[size_t(b)]) += by_ancestors(a, b);
+      }
+    }
+    for (int a = 0; a < N; ++a) {
+      if (own[a] < 0) continue;
+      const Eigen::RowVectorXd cross = m.jtj.template block<1, 3>(a, t) * d.jacobian;
+      for (Eigen::Index b = 0; b < columns; ++b) {
+        equations->jtj(own[a], d.columns[size_t(b)]) += cross[b];
+        equations->jtj(d.columns[size_t(b)], own[a]) += cross[b];
+      }
+    }
+  }
+
+ private:
+  const std::vector<ChainLink>& chain_;
+  std::vector<ParameterLayout> layouts_;
+  std::vector<std::vector<int>> global_;
+  int size_ = 0;
+};
+
+// Solves for the chain's parameters from STATES, in place, each link's
+// residuals RESIDUALS[l] (their layouts say what is estimated), each
+// estimated light with PRIORS[l]. Returns the iterations; *termination says
+// how it ended. MAX bounds the parameters (Eigen::Dynamic: any number).
+template <int Max>
+int SolveChain(const std::vector<ChainLink>& chain, const std::vector<LinkResiduals>& residuals,
+               const std::vector<LightPrior>& priors, double huber, int max_iterations,
+               std::vector<LinkState>* states, SolverTermination* termination) {
+  std::vector<ParameterLayout> layouts;
+  for (const LinkResiduals& r : residuals) layouts.push_back(r.layout());
+  const ChainParameters parameters(chain, layouts);
+  const int n = parameters.size();
+  using Vector = SolveVectorOf<Max>;
+  Vector x(n);
+  SmallSolveOptionsOf<Max> options;
+  options.lower = Vector::Constant(n, -std::numeric_limits<double>::infinity());
+  options.upper = Vector::Constant(n, std::numeric_limits<double>::infinity());
+  for (size_t l = 0; l < chain.size(); ++l) {
+    const ParameterLayout& local = layouts[l];
+    parameters.Pack(l, (*states)[l], &x);
+    if (local.gain >= 0) {
+      const int at = parameters.Global(l, local.gain);
+      // A gain near zero would fit any uniform patch (a model flung far
+      // away projects into one): brightness may change, not vanish.
+      options.lower[at] = kMinGain;
+      options.upper[at] = 1 / kMinGain;
+      options.bounded = true;
+    }
+    if (local.light >= 0) {
+      const int at = parameters.Global(l, local.light);
+      options.lower.template segment<3>(at).setConstant(-kMaxLight);
+      options.upper.template segment<3>(at).setConstant(kMaxLight);
+      options.bounded = true;
+    }
+  }
+  // A chain starts where each link's own bounded solve ended. On a bounded
+  // problem Ceres (and so the small solve) runs a projected line search on
+  // every step, which on chains took 5 to 8 evaluations a step (83 for 10
+  // steps on 8 links, measured); there the bounds are applied to the result.
+  const bool clamp_after = chain.size() > 1;
+  if (clamp_after) options.bounded = false;
   options.max_iterations = max_iterations;
   // A relative decrease of the cost below 1e-6 ends the solve (Ceres'
   // default). 1e-10 took a third more iterations for no measurable accuracy
@@ -418,28 +575,41 @@ int Solve(const LinkResiduals& residuals, double huber, LinkMotion* motion, doub
   options.function_tolerance = 1e-6;
   options.parameter_tolerance = 1e-10;
   options.gradient_tolerance = 1e-14;
-  auto evaluate = [&](const SolveVector& at, NormalEquations* equations) {
-    WithParameterCount(l.size, [&](auto size) {
-      FixedNormalEquations<decltype(size)::value> sum;
-      residuals.ForEach(at, /*jacobian=*/true,
-                        [&](size_t, bool inside, double r, const double* row) {
-                          if (!inside) return;
-                          double rho, rho_derivative;
-                          Loss(r * r, huber, &rho, &rho_derivative);
-                          sum.Add(r, row, rho, rho_derivative);
-                        });
-      sum.AddTo(equations);
-    });
-    if (l.light >= 0) prior->AddTo(at.segment<3>(l.light), l.light, equations);
+  auto evaluate = [&](const Vector& at, NormalEquationsOf<Max>* equations) {
+    const auto displacements = parameters.Displacements(at);
+    for (size_t l = 0; l < chain.size(); ++l) {
+      const SolveVector local = parameters.Local(l, at, displacements[l]);
+      WithParameterCount(layouts[l].size, [&](auto size) {
+        FixedNormalEquations<decltype(size)::value> sum;
+        residuals[l].ForEach(local, /*jacobian=*/true,
+                             [&](size_t, bool inside, double r, const double* row) {
+                               if (!inside) return;
+                               double rho, rho_derivative;
+                               Loss(r * r, huber, &rho, &rho_derivative);
+                               sum.Add(r, row, rho, rho_derivative);
+                             });
+        parameters.Add(l, sum, displacements[l], equations);
+      });
+      if (layouts[l].light >= 0) {
+        const int light = parameters.Global(l, layouts[l].light);
+        priors[l].AddTo(at.template segment<3>(light), light, equations);
+      }
+    }
     return std::isfinite(equations->cost) && equations->jtj.allFinite() &&
            equations->jtr.allFinite();
   };
   const SmallSolveResult result = SolveSmallLeastSquares(evaluate, options, &x);
-  motion->rotation = x.head<3>();
-  if (l.translation >= 0) motion->translation = x.segment<3>(l.translation);
-  if (l.gain >= 0) gain_bias[0] = x[l.gain];
-  if (l.bias >= 0) gain_bias[1] = x[l.bias];
-  if (l.light >= 0) *light = x.segment<3>(l.light);
+  if (clamp_after) x = x.cwiseMax(options.lower).cwiseMin(options.upper);
+  const auto displacements = parameters.Displacements(x);
+  for (size_t l = 0; l < chain.size(); ++l) {
+    const ParameterLayout& local = layouts[l];
+    LinkState& s = (*states)[l];
+    s.motion.rotation = x.template segment<3>(parameters.Global(l, 0));
+    s.motion.translation = displacements[l].value;
+    if (local.gain >= 0) s.gain_bias[0] = x[parameters.Global(l, local.gain)];
+    if (local.bias >= 0) s.gain_bias[1] = x[parameters.Global(l, local.bias)];
+    if (local.light >= 0) s.light = x.template segment<3>(parameters.Global(l, local.light));
+  }
   *termination = result.termination;
   return result.iterations;
 }
@@ -518,38 +688,51 @@ LinkMotion MotionBetween(const Rigid3d& before, const Rigid3d& after) {
   return motion;
 }
 
-EstimateSummary EstimateLinkMotion(const ImagePyramid& frame,
-                                   const std::vector<PointObservation>& points,
-                                   const Eigen::Vector3d& center, bool estimate_translation,
-                                   const EstimatorOptions& options, LinkMotion* motion, int levels,
-                                   Illumination* illumination) {
-  MIMIC_CHECK(motion != nullptr);
+void EstimateChainMotion(const ImagePyramid& frame, const EstimatorOptions& options, int levels,
+                         std::vector<ChainLink>* chain_links) {
+  MIMIC_CHECK(chain_links != nullptr && !chain_links->empty());
   MIMIC_CHECK(levels >= 0);
+  std::vector<ChainLink>& chain = *chain_links;
   if (levels == 0 || levels > frame.levels()) levels = frame.levels();
-  EstimateSummary summary;
-  summary.points_given = static_cast<int>(points.size());
-  if (points.size() < (estimate_translation ? 6u : 3u)) {
-    summary.message = "too few observation points";
-    return summary;
+  const size_t links = chain.size();
+  for (size_t l = 0; l < links; ++l) {
+    MIMIC_CHECK(chain[l].points != nullptr && chain[l].parent < int(l));
+    chain[l].summary = EstimateSummary();
+    chain[l].summary.points_given = int(chain[l].points->size());
   }
-  for (const PointObservation& p : points) {
-    if (!p.source || p.source->intensity.size() < size_t(levels) ||
-        p.source->gradient.size() < size_t(levels)) {
-      summary.message = "observation points have fewer pyramid levels than the frame";
-      return summary;
+  // Every link must be able to carry its own parameters, and the points their levels.
+  auto refuse = [&](const std::string& why) {
+    for (ChainLink& link : chain) link.summary.message = why;
+  };
+  for (size_t l = 0; l < links; ++l) {
+    const bool translation = chain[l].parent < 0 && chain[l].estimate_translation;
+    const std::string which = links > 1 ? " (link " + std::to_string(l) + ")" : "";
+    if (chain[l].points->size() < (translation ? 6u : 3u)) {
+      return refuse("too few observation points" + which);
+    }
+    for (const PointObservation& p : *chain[l].points) {
+      if (!p.source || p.source->intensity.size() < size_t(levels) ||
+          p.source->gradient.size() < size_t(levels)) {
+        return refuse("observation points have fewer pyramid levels than the frame" + which);
+      }
     }
   }
-  if (!estimate_translation) motion->translation.setZero();
-  // (gain, bias) and the light, solved for in place when estimated.
-  const bool with_illumination = illumination && options.estimate_illumination;
-  const bool with_light = with_illumination && options.estimate_shading;
-  double gain_bias[2] = {1, 0};
-  Eigen::Vector3d light = Eigen::Vector3d::Zero();
-  if (with_illumination) {
-    gain_bias[0] = std::clamp(illumination->gain, kMinGain, 1 / kMinGain);
-    gain_bias[1] = illumination->bias;
+  // (gain, bias) and the light of each link, solved for in place when estimated.
+  std::vector<LinkState> states(links);
+  std::vector<bool> with_illumination(links), with_light(links);
+  for (size_t l = 0; l < links; ++l) {
+    LinkState& s = states[l];
+    s.motion = chain[l].motion;
+    if (chain[l].parent >= 0 || !chain[l].estimate_translation) s.motion.translation.setZero();
+    const Illumination* illumination = chain[l].illumination;
+    with_illumination[l] = illumination && options.estimate_illumination;
+    with_light[l] = with_illumination[l] && options.estimate_shading;
+    if (with_illumination[l]) {
+      s.gain_bias[0] = std::clamp(illumination->gain, kMinGain, 1 / kMinGain);
+      s.gain_bias[1] = illumination->bias;
+    }
+    if (with_light[l]) s.light = illumination->light.cwiseMax(-kMaxLight).cwiseMin(kMaxLight);
   }
-  if (with_light) light = illumination->light.cwiseMax(-kMaxLight).cwiseMin(kMaxLight);
   // What the cost takes as given: at the coarse levels the gain and light
   // stay at their start, where a free gain flattens the cost of a far-off
   // start (the gain at its bound, the bias taking up the mean) and narrows
@@ -557,96 +740,176 @@ EstimateSummary EstimateLinkMotion(const ImagePyramid& frame,
   // measured, the coarse levels lead astray under a light at the camera);
   // the bias alone is estimated there (below). At full resolution,
   // everything not estimated.
-  auto given = [&](bool full_resolution) {
+  auto given = [&](size_t l, bool full_resolution) {
     Photometry p;
-    p.estimate_gain = p.estimate_bias = full_resolution && with_illumination;
-    p.estimate_light = full_resolution && with_light;
-    p.gain = gain_bias[0];
-    p.bias = gain_bias[1];
-    p.light = light;
+    p.estimate_gain = p.estimate_bias = full_resolution && with_illumination[l];
+    p.estimate_light = full_resolution && with_light[l];
+    p.gain = states[l].gain_bias[0];
+    p.bias = states[l].gain_bias[1];
+    p.light = states[l].light;
     return p;
+  };
+  auto residuals_at = [&](int level, auto&& photometry_of) {
+    std::vector<LinkResiduals> residuals;
+    residuals.reserve(links);
+    for (size_t l = 0; l < links; ++l) {
+      const ChainLink& link = chain[l];
+      const std::vector<double> inverse_sigma = InverseSigmas(
+          frame, level, *link.points, link.center, states[l].motion, options.error_model);
+      residuals.emplace_back(frame, level, *link.points, inverse_sigma, link.center,
+                             link.parent >= 0 || link.estimate_translation, photometry_of(l));
+    }
+    return residuals;
+  };
+  std::vector<LightPrior> priors;
+  for (size_t l = 0; l < links; ++l) {
+    const Illumination* illumination = chain[l].illumination;
+    priors.emplace_back(illumination ? illumination->light : Eigen::Vector3d::Zero(), options);
+  }
+  // A link's parameters fit the small solve's fixed sizes; a chain's do not.
+  auto solve = [&](const std::vector<LinkResiduals>& residuals, SolverTermination* termination) {
+    return links == 1
+               ? SolveChain<kMaxSolveParameters>(chain, residuals, priors, options.huber_threshold,
+                                                 options.max_iterations, &states, termination)
+               : SolveChain<Eigen::Dynamic>(chain, residuals, priors, options.huber_threshold,
+                                            options.max_iterations, &states, termination);
   };
 
   // Coarse to fine: each level starts where the coarser one ended.
+  int iterations = 0;
+  SolverTermination termination = SolverTermination::kNotSolved;
   for (int level = levels - 1; level >= 0; --level) {
     const int solves = level == 0 ? 1 + options.reweightings : 1;
     for (int s = 0; s < solves; ++s) {
-      const LinkMotion before = *motion;
-      const std::vector<double> inverse_sigma =
-          InverseSigmas(frame, level, points, center, *motion, options.error_model);
-      Photometry photometry = given(level == 0);
-      // At the coarse levels the bias alone (with_illumination): a brighter
-      // frame would otherwise pull the motion towards brighter surfaces.
-      if (level > 0 && with_illumination) photometry.estimate_bias = true;
-      // The light joins once the motion, gain and bias have converged: free
-      // from the start, it let a brightness step (20 %, measured) lead the
-      // first solve astray, to a flat patch at gain 0.5.
-      photometry.estimate_light = photometry.estimate_light && (s > 0 || solves == 1);
-      const LinkResiduals residuals(frame, level, points, inverse_sigma, center,
-                                    estimate_translation, photometry);
-      const LightPrior prior(illumination ? illumination->light : Eigen::Vector3d::Zero(), options);
-      summary.iterations += Solve(residuals, options.huber_threshold, motion, gain_bias, &light,
-                                  &prior, options.max_iterations, &summary.termination);
-      const double change = std::max((motion->rotation - before.rotation).norm(),
-                                     (motion->translation - before.translation).norm());
+      std::vector<LinkMotion> before;
+      for (const LinkState& state : states) before.push_back(state.motion);
+      const std::vector<LinkResiduals> residuals = residuals_at(level, [&](size_t l) {
+        Photometry photometry = given(l, level == 0);
+        // At the coarse levels the bias alone (with_illumination): a brighter
+        // frame would otherwise pull the motion towards brighter surfaces.
+        if (level > 0 && with_illumination[l]) photometry.estimate_bias = true;
+        // The light joins once the motion, gain and bias have converged: free
+        // from the start, it let a brightness step (20 %, measured) lead the
+        // first solve astray, to a flat patch at gain 0.5.
+        photometry.estimate_light = photometry.estimate_light && (s > 0 || solves == 1);
+        return photometry;
+      });
+      iterations += solve(residuals, &termination);
+      double change = 0;
+      for (size_t l = 0; l < links; ++l) {
+        const LinkMotion& m = states[l].motion;
+        change = std::max({change, (m.rotation - before[l].rotation).norm(),
+                           (m.translation - before[l].translation).norm()});
+      }
       if (s > 0 && change < options.update_tolerance) break;
     }
   }
-  if (!motion->rotation.allFinite() || !motion->translation.allFinite() ||
-      !std::isfinite(gain_bias[0]) || !std::isfinite(gain_bias[1]) || !light.allFinite()) {
-    summary.message = "the estimate is not finite";
-    return summary;
+  for (ChainLink& link : chain) {
+    link.summary.iterations = iterations;
+    link.summary.termination = termination;
+  }
+  for (const LinkState& s : states) {
+    if (!s.motion.rotation.allFinite() || !s.motion.translation.allFinite() ||
+        !std::isfinite(s.gain_bias[0]) || !std::isfinite(s.gain_bias[1]) || !s.light.allFinite()) {
+      return refuse("the estimate is not finite");
+    }
   }
 
-  // Residual and covariance at the solution, full resolution: of
+  // Residual and covariance at the solution, full resolution: of each link's
   // (rotation, translation), with the illumination estimated alongside.
-  const std::vector<double> inverse_sigma =
-      InverseSigmas(frame, 0, points, center, *motion, options.error_model);
-  const LinkResiduals residuals(frame, 0, points, inverse_sigma, center, estimate_translation,
-                                given(true));
-  const ParameterLayout& layout = residuals.layout();
-  SolveVector x(layout.size);
-  x.head<3>() = motion->rotation;
-  if (layout.translation >= 0) x.segment<3>(layout.translation) = motion->translation;
-  if (layout.gain >= 0) x[layout.gain] = gain_bias[0];
-  if (layout.bias >= 0) x[layout.bias] = gain_bias[1];
-  if (layout.light >= 0) x.segment<3>(layout.light) = light;
-  NormalEquations information(layout.size);
-  double sum2 = 0;
-  int used = 0;
-  residuals.ForEach(x, /*jacobian=*/true, [&](size_t i, bool inside, double r, const double* row) {
-    if (!inside) return;
-    const double fd = r / inverse_sigma[i];
-    // A point the final motion sends nowhere (a non-finite projection) says
-    // nothing about the fit; counted, it made the frame's RMS NaN.
-    if (!std::isfinite(fd) || !Eigen::Map<const SolveVector>(row, layout.size).allFinite()) return;
-    sum2 += fd * fd;
-    ++used;
-    information.Add(r, row, r * r, 1);
-  });
+  const std::vector<LinkResiduals> residuals =
+      residuals_at(0, [&](size_t l) { return given(l, true); });
+  std::vector<ParameterLayout> layouts;
+  for (const LinkResiduals& r : residuals) layouts.push_back(r.layout());
+  const ChainParameters parameters(chain, layouts);
+  const int all = parameters.size();
+  Eigen::VectorXd x(all);
+  for (size_t l = 0; l < links; ++l) {
+    parameters.Pack(l, states[l], &x);
+  }
+  const auto displacements = parameters.Displacements(x);
+  NormalEquationsOf<Eigen::Dynamic> information(all);
+  std::vector<int> used(links, 0);
+  int data_parameters = 0;  // the priors pin the lights
+  for (size_t l = 0; l < links; ++l) {
+    const ParameterLayout& layout = layouts[l];
+    const SolveVector local = parameters.Local(l, x, displacements[l]);
+    double sum2 = 0;
+    WithParameterCount(layout.size, [&](auto size) {
+      FixedNormalEquations<decltype(size)::value> sum;
+      residuals[l].ForEach(local, /*jacobian=*/true,
+                           [&](size_t i, bool inside, double r, const double* row) {
+                             if (!inside) return;
+                             const double fd = r / residuals[l].weight(i);
+                             // A point the final motion sends nowhere (a non-finite
+                             // projection) says nothing about the fit; counted, it
+                             // made the frame's RMS NaN.
+                             if (!std::isfinite(fd) ||
+                                 !Eigen::Map<const SolveVector>(row, layout.size).allFinite()) {
+                               return;
+                             }
+                             sum2 += fd * fd;
+                             ++used[l];
+                             sum.Add(r, row, r * r, 1);
+                           });
+      parameters.Add(l, sum, displacements[l], &information);
+    });
+    if (layout.light >= 0) {
+      information.jtj.block<3, 3>(parameters.Global(l, layout.light),
+                                  parameters.Global(l, layout.light)) +=
+          LightPrior::Information(options) * Eigen::Matrix3d::Identity();
+    }
+    chain[l].summary.points_in_image = used[l];
+    chain[l].summary.residual_rms = used[l] > 0 ? std::sqrt(sum2 / used[l]) : 0;
+    data_parameters = layout.size - (layout.light >= 0 ? 3 : 0);
+    chain[l].summary.usable = used[l] >= data_parameters;
+  }
   information.Symmetrise();
-  summary.points_in_image = used;
-  summary.residual_rms = used > 0 ? std::sqrt(sum2 / used) : 0;
-  if (layout.light >= 0) {
-    information.jtj.block<3, 3>(layout.light, layout.light) +=
-        LightPrior::Information(options) * Eigen::Matrix3d::Identity();
+  const Eigen::LDLT<Eigen::MatrixXd> ldlt(information.jtj);
+  if (ldlt.info() == Eigen::Success && ldlt.isPositive()) {
+    const Eigen::MatrixXd inverse = ldlt.solve(Eigen::MatrixXd::Identity(all, all));
+    for (size_t l = 0; l < links; ++l) {
+      // (rotation, translation) of link L as a linear function of the chain's parameters.
+      Eigen::MatrixXd motion = Eigen::MatrixXd::Zero(6, all);
+      motion.block(0, parameters.Global(l, 0), 3, 3).setIdentity();
+      const ChainParameters::Displacement& d = displacements[l];
+      for (size_t c = 0; c < d.columns.size(); ++c) {
+        motion.block(3, d.columns[c], 3, 1) = d.jacobian.col(Eigen::Index(c));
+      }
+      chain[l].summary.covariance = motion * inverse * motion.transpose();
+    }
   }
-  const Eigen::LDLT<SolveMatrix> ldlt(information.jtj);
-  const int all = layout.size;
-  const int k = estimate_translation ? 6 : 3;              // motion parameters
-  const int data_parameters = all - (with_light ? 3 : 0);  // the prior pins the light
-  if (used >= data_parameters && ldlt.info() == Eigen::Success && ldlt.isPositive()) {
-    const SolveMatrix inverse = ldlt.solve(SolveMatrix::Identity(all, all));
-    summary.covariance.topLeftCorner(k, k) = inverse.topLeftCorner(k, k);
+  for (size_t l = 0; l < links; ++l) {
+    ChainLink& link = chain[l];
+    EstimateSummary& summary = link.summary;
+    link.motion = states[l].motion;
+    if (!summary.usable) summary.covariance.setZero();
+    if (with_illumination[l]) {
+      link.illumination->gain = states[l].gain_bias[0];
+      link.illumination->bias = states[l].gain_bias[1];
+    }
+    if (with_light[l]) link.illumination->light = states[l].light;
+    summary.usable = summary.usable && summary.covariance.allFinite();
+    if (!summary.usable) summary.message = "too few observation points inside the image";
   }
-  if (with_illumination) {
-    illumination->gain = gain_bias[0];
-    illumination->bias = gain_bias[1];
-  }
-  if (with_light) illumination->light = light;
-  summary.usable = used >= data_parameters && summary.covariance.allFinite();
-  if (!summary.usable) summary.message = "too few observation points inside the image";
-  return summary;
+}
+
+EstimateSummary EstimateLinkMotion(const ImagePyramid& frame,
+                                   const std::vector<PointObservation>& points,
+                                   const Eigen::Vector3d& center, bool estimate_translation,
+                                   const EstimatorOptions& options, LinkMotion* motion, int levels,
+                                   Illumination* illumination) {
+  MIMIC_CHECK(motion != nullptr);
+  std::vector<ChainLink> chain(1);
+  chain[0].points = &points;
+  chain[0].center = center;
+  chain[0].estimate_translation = estimate_translation;
+  chain[0].motion = *motion;
+  chain[0].illumination = illumination;
+  EstimateChainMotion(frame, options, levels, &chain);
+  // Not solved: as it came; otherwise the estimate, finite or not.
+  if (chain[0].summary.termination != SolverTermination::kNotSolved) *motion = chain[0].motion;
+  return chain[0].summary;
 }
 
 }  // namespace mimic

@@ -1,4 +1,4 @@
-// Levenberg-Marquardt for a few parameters (at most 11) and thousands of
+// Levenberg-Marquardt for a few parameters and thousands of
 // residuals, fed with the normal equations J^T J and J^T r accumulated
 // residual by residual: the Jacobian is never stored, and a step costs one
 // pass over the residuals.
@@ -29,19 +29,28 @@
 
 namespace mimic {
 
+// A link's own solve has at most 11 parameters (rotation, translation,
+// gain, bias, light), held without allocation; a chain's (EstimateChainMotion)
+// has as many as its links need: MAX = Eigen::Dynamic.
 constexpr int kMaxSolveParameters = 11;
-using SolveVector = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxSolveParameters, 1>;
-using SolveMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxSolveParameters,
-                                  kMaxSolveParameters>;
+template <int Max>
+using SolveVectorOf = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, Max, 1>;
+template <int Max>
+using SolveMatrixOf = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, Max, Max>;
+using SolveVector = SolveVectorOf<kMaxSolveParameters>;
+using SolveMatrix = SolveMatrixOf<kMaxSolveParameters>;
 
 // What one evaluation accumulates: the cost 1/2 sum rho(r_i^2), and (when
 // asked for) J^T J and J^T r of the residuals as the loss corrects them.
-struct NormalEquations {
-  explicit NormalEquations(int parameters)
-      : jtj(SolveMatrix::Zero(parameters, parameters)), jtr(SolveVector::Zero(parameters)) {}
+template <int Max>
+struct NormalEquationsOf {
+  explicit NormalEquationsOf(int parameters)
+      : jtj(SolveMatrixOf<Max>::Zero(parameters, parameters)),
+        jtr(SolveVectorOf<Max>::Zero(parameters)) {}
   double cost = 0;
-  SolveMatrix jtj;  // at least its upper triangle (Add fills that); Symmetrise() completes it
-  SolveVector jtr;
+  SolveMatrixOf<Max>
+      jtj;  // at least its upper triangle (Add fills that); Symmetrise() completes it
+  SolveVectorOf<Max> jtr;
 
   // One residual R with its Jacobian row ROW (N entries), weighted by the
   // loss: rho = (rho(r^2), rho'(r^2)) (Ceres' Corrector where rho'' <= 0,
@@ -50,7 +59,7 @@ struct NormalEquations {
     cost += 0.5 * rho;
     const int n = int(jtr.size());
     const double s = rho_derivative == 1 ? 1 : std::sqrt(rho_derivative);
-    double scaled[kMaxSolveParameters];
+    SolveVectorOf<Max> scaled(n);
     for (int a = 0; a < n; ++a) scaled[a] = s * row[a];
     const double rs = s * r;
     for (int a = 0; a < n; ++a) {
@@ -60,6 +69,7 @@ struct NormalEquations {
   }
   void Symmetrise() { jtj.template triangularView<Eigen::StrictlyLower>() = jtj.transpose(); }
 };
+using NormalEquations = NormalEquationsOf<kMaxSolveParameters>;
 
 // NormalEquations::Add for N parameters known when compiling (fixed-size
 // sums the compiler unrolls), added to a NormalEquations at the end.
@@ -190,15 +200,17 @@ inline double InterpolatedMinimum(const LineSample* samples, int count, double l
   return best_x;
 }
 
-struct SmallSolveOptions {
+template <int Max>
+struct SmallSolveOptionsOf {
   int max_iterations = 50;
   double function_tolerance = 1e-6;
   double parameter_tolerance = 1e-8;
   double gradient_tolerance = 1e-10;
   // Per parameter; infinite when unbounded.
-  SolveVector lower, upper;
+  SolveVectorOf<Max> lower, upper;
   bool bounded = false;  // whether any bound is finite (Ceres' is_constrained)
 };
+using SmallSolveOptions = SmallSolveOptionsOf<kMaxSolveParameters>;
 
 struct SmallSolveResult {
   // Ceres' num_successful_steps + num_unsuccessful_steps: iteration 0 (the
@@ -208,12 +220,16 @@ struct SmallSolveResult {
   SolverTermination termination = SolverTermination::kNoConvergence;
 };
 
-// Minimises from *X. EVALUATE(x, NormalEquations*) fills the cost and the
-// normal equations at x (upper triangle, Add) and returns false when it
-// cannot be evaluated (a step there has infinite cost).
-template <typename Evaluate>
-SmallSolveResult SolveSmallLeastSquares(Evaluate&& evaluate, const SmallSolveOptions& options,
-                                        SolveVector* x) {
+// Minimises from *X. EVALUATE(x, NormalEquationsOf<MAX>*) fills the cost
+// and the normal equations at x (at least the upper triangle, Add) and
+// returns false when it cannot be evaluated (a step there has infinite cost).
+template <int Max, typename Evaluate>
+SmallSolveResult SolveSmallLeastSquares(Evaluate&& evaluate,
+                                        const SmallSolveOptionsOf<Max>& options,
+                                        SolveVectorOf<Max>* x) {
+  using SolveVector = SolveVectorOf<Max>;
+  using SolveMatrix = SolveMatrixOf<Max>;
+  using NormalEquations = NormalEquationsOf<Max>;
   constexpr double kInitialRadius = 1e4, kMaxRadius = 1e16, kMinRadius = 1e-32;
   constexpr double kMinDiagonal = 1e-6, kMaxDiagonal = 1e32;
   constexpr double kMinRelativeDecrease = 1e-3;

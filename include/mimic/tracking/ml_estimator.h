@@ -177,4 +177,39 @@ EstimateSummary EstimateLinkMotion(const ImagePyramid& frame,
                                    const EstimatorOptions& options, LinkMotion* motion,
                                    int levels = 0, Illumination* illumination = nullptr);
 
+// One link of a chain solved as one problem (EstimateChainMotion): the
+// root's rotation and translation and each child's rotation, each child's
+// joint carried by its parent's motion, so that it stays on the parent by
+// construction and the child's points pull on every link above it. The
+// seed estimates the links one after another instead (EstimateLinkMotion,
+// each child's joint fixed where its parent's estimate put it), which
+// leaves the chain's depth to the root alone.
+struct ChainLink {
+  const std::vector<PointObservation>* points = nullptr;  // camera coordinates at the start
+  int parent = -1;  // index in the chain, of a link before this one; -1: a root
+  // The joint at the start, camera coordinates: the link's rotation centre,
+  // which its points are relative to. A child's is where its parent's
+  // starting motion puts joint_before_parent_motion.
+  Eigen::Vector3d center = Eigen::Vector3d::Zero();
+  // A child's joint before its parent's motion (in camera coordinates, at
+  // the parent's start).
+  Eigen::Vector3d joint_before_parent_motion = Eigen::Vector3d::Zero();
+  bool estimate_translation = true;  // a root's; false holds its joint at `center`
+  // In: the start (a child's rotation only). Out: the estimate; a child's
+  // translation is its joint's, the parent's motion applied.
+  LinkMotion motion;
+  Illumination* illumination = nullptr;  // as EstimateLinkMotion's, per link
+  // Out. usable, points and residual per link; termination and iterations
+  // are the one solve's; covariance is the link's (rotation, translation)
+  // marginal of the chain's.
+  EstimateSummary summary;
+};
+
+// EstimateLinkMotion for all links of CHAIN at once (a single root link is
+// exactly EstimateLinkMotion): coarse to fine over the finest LEVELS levels,
+// re-weighted at full resolution, with the same error model, loss and
+// illumination per link. When a link has too few points none is solved.
+void EstimateChainMotion(const ImagePyramid& frame, const EstimatorOptions& options, int levels,
+                         std::vector<ChainLink>* chain);
+
 }  // namespace mimic

@@ -79,29 +79,42 @@ set_tests_properties(python.evaluate PROPERTIES TIMEOUT 60 LABELS python)
 # generate -> track -> evaluate. track.NAME runs mimic-track on the generated
 # sequence; eval.NAME compares it with the ground truth and fails above the
 # limits, set a little above what the tracker measures now (README) so that a
-# worse tracker fails: LIMITS are evaluate.py options.
+# worse tracker fails: LIMITS are evaluate.py options. AS TEST names the
+# tests after TEST instead; TRACK_ARGS, last, are mimic-track's options.
 function(mimic_add_tracking name)
-  set(out ${CMAKE_BINARY_DIR}/tracks/${name})
-  add_test(NAME track.${name}
-    COMMAND $<TARGET_FILE:mimic-track> ${MIMIC_SEQUENCE_DIR}/${name} -o ${out} --quiet)
-  set_tests_properties(track.${name} PROPERTIES
-    FIXTURES_REQUIRED ${name}_sequence FIXTURES_SETUP ${name}_track TIMEOUT 300 LABELS track)
-  add_test(NAME eval.${name}
+  cmake_parse_arguments(PARSE_ARGV 1 arg "" "AS" "TRACK_ARGS")
+  set(test ${name})
+  if(arg_AS)
+    set(test ${arg_AS})
+  endif()
+  set(out ${CMAKE_BINARY_DIR}/tracks/${test})
+  add_test(NAME track.${test}
+    COMMAND $<TARGET_FILE:mimic-track> ${MIMIC_SEQUENCE_DIR}/${name} -o ${out} --quiet
+            ${arg_TRACK_ARGS})
+  set_tests_properties(track.${test} PROPERTIES
+    FIXTURES_REQUIRED ${name}_sequence FIXTURES_SETUP ${test}_track TIMEOUT 300 LABELS track)
+  add_test(NAME eval.${test}
     COMMAND ${MIMIC_PYTHON} ${MIMIC_PY_DIR}/evaluate.py ${out} --truth ${MIMIC_SEQUENCE_DIR}/${name}
-            --max-lost 0 ${ARGN})
-  set_tests_properties(eval.${name} PROPERTIES
-    FIXTURES_REQUIRED ${name}_track TIMEOUT 60 LABELS "python;track")
+            --max-lost 0 ${arg_UNPARSED_ARGUMENTS})
+  set_tests_properties(eval.${test} PROPERTIES
+    FIXTURES_REQUIRED ${test}_track TIMEOUT 60 LABELS "python;track")
 endfunction()
 
 # The seed's benchmark: below the seed's own means and variances, with room
-# for nothing worse than today's figures.
+# for nothing worse than today's figures (the joint solve, the default).
 mimic_add_tracking(seed_arm
-  --max-mean shoulder=0.25 --max-mean elbow=0.25 --max-mean wrist=0.52
+  --max-mean shoulder=0.21 --max-mean elbow=0.17 --max-mean wrist=0.36
   --max-var shoulder=0.003976 --max-var elbow=0.002582 --max-var wrist=0.009226)
+# ... and the seed's decomposed order (--solve decomposed), which the joint
+# solve starts from.
+mimic_add_tracking(seed_arm AS seed_arm.decomposed
+  --max-mean shoulder=0.24 --max-mean elbow=0.24 --max-mean wrist=0.52
+  --max-var shoulder=0.003976 --max-var elbow=0.002582 --max-var wrist=0.009226
+  TRACK_ARGS --solve decomposed)
 # Camera noise sigma = 2: every mean below 1 mm.
-mimic_add_tracking(wave_noisy --max-mean shoulder=0.3 --max-mean elbow=0.4 --max-mean wrist=0.85)
+mimic_add_tracking(wave_noisy --max-mean shoulder=0.21 --max-mean elbow=0.21 --max-mean wrist=0.45)
 mimic_add_tracking(reach_hand
-  --max-mean shoulder=0.4 --max-mean elbow=0.55 --max-mean wrist=1.1 --max-mean fingertips=2.6)
+  --max-mean shoulder=0.16 --max-mean elbow=0.19 --max-mean wrist=0.35 --max-mean fingertips=1.05)
 
 # mimic-track's command line on a short seed_arm sequence it generates itself.
 mimic_add_pytest(track.cli e2e/test_track_cli.py

@@ -20,8 +20,8 @@
 //       (the step above) is not timed. One solve per link: the tracker's retries (a failed
 //       estimate, a lost frame) are not here; its covariance is a stand-in's, so the iterations
 //       can differ a little from the tracker's own.
-//   BM_SeedTrack      the whole frame, Tracker::Track (all of the above, the prediction, the
-//   checks,
+//   BM_SeedTrack/joint:J  the whole frame, Tracker::Track, decomposed (J = 0) or joint (1): all
+//       of the above, the prediction, the checks,
 //       the refresh of points and the keyframes). Its ms_pyramid, ms_visibility and ms_solve
 //       counters are the tracker's own split (FrameEstimate::ms_*, wall-clock steady_clock, mean
 //       per frame): its visibility includes the gathering.
@@ -29,22 +29,26 @@
 // of the previous, laid out in a plane parallel to the image; every link moves a little every
 // frame). The chain benchmarks set estimator.huber_threshold = 2 (Huber's loss at 2 sigma, the
 // estimator's coming default), otherwise default options:
-//   BM_ChainLinks/N   chains of N = 2, 4, 8, 16 links, 80 x 40 px each (a meander of rows of four
-//       links around the image centre), seen through a long lens: seed_arm's camera with four
+//   BM_ChainLinks/links:N/joint:J   chains of N = 2, 4, 8, 16 links, 80 x 40 px each (a meander
+//       of rows of four links around the image centre), solved decomposed (J = 0) or jointly (J =
+//       1, TrackerOptions::chain_solve), seen through a long lens: seed_arm's camera with four
 //       times its focal length (a 17-degree field of view) and the chain 4 m away, so that the
 //       image, its motion and the points are those of 80 x 40 px links at 1 m through the seed's
-//       lens. time_per_link is the frame's time over N. Why the long lens: the tracker estimates
-//       each child's rotation on its parent's estimated end and never corrects the parent from the
-//       child, so the depth error of a joint (the depth of a link parallel to the image is seen
-//       only through perspective) is passed down the chain, and a link turned away from the image
-//       centre fits a joint that is too near by tilting, doubling the error at its end. Through the
-//       seed's lens, with 8 and 16 links at 1 m, joints far along the chain are 1 to 10 mm out in
-//       depth after one frame (even with only the root moving), which under that perspective is
-//       0.2 to 1 px of misfit, 2.4 to 9 times the link's typical residual (at their true joints
-//       the links fit at 0.4 to 1.1 grey levels): 8 links are lost at frame 15, 16 at frame 3.
-//       A long lens makes those depth errors all but invisible in the image (they remain, up
-//       to 12 mm), which is what tracking in the image needs; it is a scene where the tracker's
-//       weakness does not bite, not a cure for it.
+//       lens. time_per_link is the frame's time over N; `iterations` the solver's steps a frame
+//       (the joint solve's cost grows with them: the longer the chain, the weaker its depth and
+//       the more steps it takes). Why the long lens: the decomposed solve estimates each child's
+//       rotation on its parent's estimated end and never corrects the parent from the child, so
+//       the depth error of a joint (the depth of a link parallel to the image is seen only
+//       through perspective) is passed down the chain, and a link turned away from the image
+//       centre fits a joint that is too near by tilting, doubling the error at its end. Through
+//       the seed's lens, with 8 and 16 links at 1 m, joints far along the chain are 1 to 10 mm
+//       out in depth after one frame (even with only the root moving), which under that
+//       perspective is 0.2 to 1 px of misfit, 2.4 to 9 times the link's typical residual (at
+//       their true joints the links fit at 0.4 to 1.1 grey levels): 8 links are lost at frame
+//       15, 16 at frame 1 or 3, and the same with the joint solve, which refines only a chain
+//       the decomposed one holds. A long lens makes those depth errors all but invisible in the
+//       image (they remain, up to 12 mm), which is what tracking in the image needs; it is a
+//       scene where the weakness does not bite, not a cure for it.
 //   BM_ChainBudget/P  a 4-link chain of 240 x 100 px links (0.8 m away, the seed's lens) with at
 //       most P = 500, 1000, 2000 or 4000 observation points per link
 //       (ObservationOptions::max_points_per_link): time_per_1k_points is the frame's time per
@@ -356,7 +360,7 @@ void TrackSequence(benchmark::State& state, const Model& model, const Camera& ca
   Tracker tracker(model, camera, options);
   if (!Initialised(state, &tracker, frame(0), init)) return;
   int k = 1;
-  double points = 0, ms_pyramid = 0, ms_visibility = 0, ms_solve = 0;
+  double points = 0, iterations = 0, ms_pyramid = 0, ms_visibility = 0, ms_solve = 0;
   for (auto _ : state) {
     state.PauseTiming();
     if (k == kFrames) {
@@ -368,6 +372,7 @@ void TrackSequence(benchmark::State& state, const Model& model, const Camera& ca
     const FrameEstimate e = tracker.Track(grey, k, k / fps);
     if (!Tracked(state, e, k)) break;
     points += e.points;
+    iterations += e.iterations;
     ms_pyramid += e.ms_pyramid;
     ms_visibility += e.ms_visibility;
     ms_solve += e.ms_solve;
@@ -378,6 +383,7 @@ void TrackSequence(benchmark::State& state, const Model& model, const Camera& ca
   state.counters["time_per_frame"] = TimePer();
   state.counters["time_per_link"] = TimePer(links);
   state.counters["points"] = benchmark::Counter(points, benchmark::Counter::kAvgIterations);
+  state.counters["iterations"] = benchmark::Counter(iterations, benchmark::Counter::kAvgIterations);
   state.counters["time_per_1k_points"] =
       benchmark::Counter(points / 1000, benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
   const auto average = benchmark::Counter::kAvgIterations;
@@ -386,12 +392,20 @@ void TrackSequence(benchmark::State& state, const Model& model, const Camera& ca
   state.counters["ms_solve"] = benchmark::Counter(ms_solve, average);
 }
 
+// The /0 and /1 of BM_SeedTrack and BM_ChainLinks: the chain solved decomposed or jointly
+// (TrackerOptions::chain_solve).
+ChainSolve SolveArgument(const benchmark::State& state, int index) {
+  return state.range(index) ? ChainSolve::kJoint : ChainSolve::kDecomposed;
+}
+
 void BM_SeedTrack(benchmark::State& state) {
   const Scenario& s = SeedArm();
-  TrackSequence(state, s.model, s.camera, TrackerOptions{}, TrueInit(s), s.fps,
+  TrackerOptions options;
+  options.chain_solve = SolveArgument(state, 0);
+  TrackSequence(state, s.model, s.camera, options, TrueInit(s), s.fps,
                 [](int k) -> const cv::Mat& { return SeedFrame(k); });
 }
-BENCHMARK(BM_SeedTrack)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_SeedTrack)->ArgName("joint")->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 
 // ---- Scaling: generated chains --------------------------------------------------------
 
@@ -585,9 +599,14 @@ TrackerOptions ChainOptions() {
 }
 
 void BM_ChainLinks(benchmark::State& state) {
-  TrackChain(state, MeanderChain(int(state.range(0))), ChainOptions());
+  TrackerOptions options = ChainOptions();
+  options.chain_solve = SolveArgument(state, 1);
+  TrackChain(state, MeanderChain(int(state.range(0))), options);
 }
-BENCHMARK(BM_ChainLinks)->Arg(2)->Arg(4)->Arg(8)->Arg(16)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_ChainLinks)
+    ->ArgNames({"links", "joint"})
+    ->ArgsProduct({{2, 4, 8, 16}, {0, 1}})
+    ->Unit(benchmark::kMillisecond);
 
 void BM_ChainBudget(benchmark::State& state) {
   TrackerOptions options = ChainOptions();

@@ -145,6 +145,13 @@ int RunTrackCommand(int argc, char** argv, const CameraHooks& given_hooks) {
                  "Gaussian likelihood)")
       ->type_name("K")
       ->check(commands::NumberIn(0, 1e6));
+  std::string chain_solve = "joint";
+  app.add_option("--solve", chain_solve,
+                 "how each frame's chain is solved: joint (the default: the seed's order, then "
+                 "all links as one problem, each joint on its parent) or decomposed (the seed's "
+                 "order alone: root first, each child on its parent's estimate)")
+      ->type_name("joint|decomposed")
+      ->check(CLI::IsMember({"decomposed", "joint"}));
   app.add_option("--exposure", o.exposure,
                  "the camera's exposure, a fraction of the frame interval (0.5: a 180-degree "
                  "shutter), for motion blur in the likelihood (default: a sequence folder's "
@@ -212,6 +219,7 @@ int RunTrackCommand(int argc, char** argv, const CameraHooks& given_hooks) {
   int exit_code = 0;
   if (!line.Parse(argc, argv, &exit_code)) return exit_code;
   t.relocalise = !no_relocalise;
+  t.chain_solve = chain_solve == "joint" ? ChainSolve::kJoint : ChainSolve::kDecomposed;
   o.safety.resend_stale = after_hold == "resend";
   if (list_cameras) return ListCamerasCommand(hooks);
   t.predict_motion = !no_prediction;

@@ -314,6 +314,7 @@ Tracker::Chain Tracker::EstimateChain(const ImagePyramid& pyramid, const ModelPo
   chain.visible.resize(links);
   chain.blur.resize(links);
   chain.carried.assign(links, false);
+  std::vector<Attempt> attempts;
   for (int l = 0; l < static_cast<int>(links); ++l) {
     Attempt a = EstimateWithRetries(l, pyramid, previous, predicted, levels, e);
     const int parent = model_.links[l].parent;
@@ -330,9 +331,41 @@ Tracker::Chain Tracker::EstimateChain(const ImagePyramid& pyramid, const ModelPo
     chain.blur[l] = a.blur;
     chain.summaries[l] = a.summary;
     pose_.cam_from_link[l] = Apply(l, a);
+    attempts.push_back(std::move(a));
   }
   FrameEstimate check;
   Check(chain.summaries, chain.carried, &check);
+  // The joint solve refines a chain the decomposed one holds, all of it (a
+  // carried link has nothing to pull with). Fitting every link at once, it
+  // can make a wrong pose pass the checks that the decomposed one fails:
+  // from a lost chain, measured, it found 100 frames more than 50 mm off.
+  const bool whole = std::all_of(attempts.begin(), attempts.end(),
+                                 [](const Attempt& a) { return a.summary.usable; });
+  if (options_.chain_solve == ChainSolve::kJoint && links > 1 && whole &&
+      check.status != TrackStatus::kLost) {
+    const ScopedTimer timer(&e->ms_solve);
+    if (SolveJointly(pyramid, illumination, &attempts)) {
+      const ModelPose decomposed_pose = pose_;
+      const auto decomposed_covariance = covariance_;
+      const auto decomposed_illumination = illumination_;
+      const std::vector<EstimateSummary> decomposed = chain.summaries;
+      // Every link again from its start, parents first, as moved jointly.
+      for (size_t l = 0; l < links; ++l) {
+        chain.summaries[l] = attempts[l].summary;
+        pose_.cam_from_link[l] = Apply(int(l), attempts[l]);
+      }
+      FrameEstimate joint;
+      Check(chain.summaries, chain.carried, &joint);
+      if (joint.status != TrackStatus::kLost) {
+        check = joint;
+      } else {  // the decomposed estimate stands
+        pose_ = decomposed_pose;
+        covariance_ = decomposed_covariance;
+        illumination_ = decomposed_illumination;
+        chain.summaries = decomposed;
+      }
+    }
+  }
   chain.status = check.status;
   chain.lost_reason = check.lost_reason;
   chain.message = check.message;
@@ -580,6 +613,10 @@ Tracker::Attempt Tracker::Estimate(int link, const ImagePyramid& pyramid,
                                    const ModelPose& predicted, const Rigid3d& start, int levels,
                                    bool quick, FrameEstimate* e, const Attempt* from) const {
   EstimatorOptions estimator = options_.estimator;
+  // The joint solve re-weights the whole chain after this one (measured on
+  // seed_arm: re-weighting here as well changed no error by 0.001 mm and
+  // took 0.7 ms a frame; not re-weighting there lost real_boxing_calm).
+  if (options_.chain_solve == ChainSolve::kJoint) estimator.reweightings = 0;
   if (quick) {  // a search: few iterations, no re-weighting, a sample of the points
     estimator.reweightings = 0;
     estimator.max_iterations = std::min(estimator.max_iterations, kSearchIterations);
@@ -635,6 +672,7 @@ Tracker::Attempt Tracker::Estimate(int link, const ImagePyramid& pyramid,
         a.illumination = illumination;
       }
     }
+    a.seen = std::move(seen);
     return a;
   };
   // A reference whose blur is not known yet (the first frame's, until the
@@ -776,6 +814,48 @@ Tracker::Attempt Tracker::EstimateWithRetries(int link, const ImagePyramid& pyra
   return best;
 }
 
+// The decomposed estimates in ATTEMPTS again as one problem at full
+// resolution, from where they ended, each link's joint carried by its
+// parent's motion; each link's illumination from the last frame's
+// (LAST_ILLUMINATION), as the decomposed solve's, and so its light's prior.
+// Replaced when every link's joint estimate is usable; the effort is added
+// to the root's.
+bool Tracker::SolveJointly(const ImagePyramid& pyramid,
+                           const std::vector<Illumination>& last_illumination,
+                           std::vector<Attempt>* attempts) const {
+  const size_t links = attempts->size();
+  std::vector<ChainLink> chain(links);
+  std::vector<Illumination> illumination = last_illumination;
+  for (size_t l = 0; l < links; ++l) {
+    const Attempt& a = (*attempts)[l];
+    ChainLink& link = chain[l];
+    link.points = &a.seen;
+    link.parent = model_.links[l].parent;
+    link.center = a.start.translation;
+    if (link.parent >= 0) {
+      link.joint_before_parent_motion =
+          (*attempts)[size_t(link.parent)].start * model_.links[l].joint_in_parent;
+    }
+    link.motion = a.motion;
+    link.illumination = &illumination[l];
+  }
+  EstimateChainMotion(pyramid, options_.estimator, /*levels=*/1, &chain);
+  for (const ChainLink& link : chain) {
+    if (!link.summary.usable) return false;
+  }
+  const int iterations = chain[0].summary.iterations;
+  for (size_t l = 0; l < links; ++l) {
+    Attempt& a = (*attempts)[l];
+    const int before = a.summary.iterations;
+    a.summary = chain[l].summary;
+    a.summary.iterations = before + (l == 0 ? iterations : 0);
+    a.motion = chain[l].motion;
+    a.illumination = illumination[l];
+    a.joint = true;
+  }
+  return true;
+}
+
 // Step 6: a usable estimate moves the link from its start; its covariance
 // becomes the next frame's source of Sigma_P and its illumination the next
 // frame's start. A child's joint, not estimated, takes its position
@@ -790,7 +870,7 @@ Rigid3d Tracker::Apply(int link, const Attempt& estimate) {
   covariance_[link] = estimate.summary.covariance;
   illumination_[link] = estimate.illumination;
   const int parent = model_.links[link].parent;
-  if (parent >= 0) {
+  if (parent >= 0 && !estimate.joint) {
     const Eigen::Matrix<double, 3, 6> j =
         PointMotionJacobian(start.translation, pose_.cam_from_link[parent].translation);
     covariance_[link].bottomRightCorner(3, 3) = j * covariance_[parent] * j.transpose();

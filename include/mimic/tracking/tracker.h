@@ -2,7 +2,8 @@
 // the image pyramid, predict every link's pose, decide which observation
 // points are visible, then estimate the root's six motion parameters and,
 // for each child in tree order, its translation from the spherical joint on
-// the moved parent and its three rotation angles; move everything, carrying
+// the moved parent and its three rotation angles (then, by default, the
+// whole chain as one problem: ChainSolve); move everything, carrying
 // each estimate's covariance to the next frame; check the result and record
 // it.
 #pragma once
@@ -26,6 +27,13 @@
 #include "mimic/tracking/observation_points.h"
 
 namespace mimic {
+
+// The seed's decomposed order estimates the root, then each child with its
+// joint fixed where its parent's estimate put it (EstimateLinkMotion);
+// kJoint goes on from there with one problem for the whole chain at full
+// resolution (EstimateChainMotion), each joint carried by its parent, so
+// that every link's points pull on the links above it.
+enum class ChainSolve { kDecomposed, kJoint };
 
 struct TrackerOptions {
   ObservationOptions points;
@@ -77,6 +85,9 @@ struct TrackerOptions {
   bool relocalise = true;
   KeypointMapOptions keypoints;
   int keyframe_interval = 30;
+  // How a frame's chain is solved (ChainSolve). Joint: measured better on
+  // every benchmark (README, The joint solve).
+  ChainSolve chain_solve = ChainSolve::kJoint;
   // False, with the offending option named in *WHY ("pyramid_levels must be
   // in [1, 6], got 0"; those of `points` and `estimator` as "points.NAME",
   // "estimator.NAME"), when a value is out of range.
@@ -218,7 +229,12 @@ class Tracker {
     EstimateSummary summary;
     int visible = 0;  // observation points visible at the prediction
     BlurLengths blur;
+    std::vector<PointObservation> seen;  // the points the estimate rests on, seen from start
+    bool joint = false;  // estimated with the whole chain: the covariance is the chain's marginal
   };
+  // The joint solve of ATTEMPTS (one per link, each usable), in place.
+  bool SolveJointly(const ImagePyramid& pyramid, const std::vector<Illumination>& last_illumination,
+                    std::vector<Attempt>* attempts) const;
   Attempt Estimate(int link, const ImagePyramid& pyramid, const ModelPose& predicted,
                    const Rigid3d& start, int levels, bool quick, FrameEstimate* e,
                    const Attempt* from = nullptr) const;

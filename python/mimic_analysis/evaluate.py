@@ -5,18 +5,21 @@ Prints, per joint, the seed paper's accuracy figures (the table of README.md
 the mean of the 3-D error magnitude |p_est - p_true| (mm), its variance
 (cm^2, as the seed reports it), its maximum (mm) and its RMS (mm), next to
 the seed's own mean and variance for the joints it names (shoulder, elbow,
-wrist). Also how many frames were
-evaluated, missing, skipped or dropped, and, when TRACK_DIR/stats.csv exists,
-lost. A live run (a camera) drops the frames that arrived while the tracker
-was busy; stats.csv's `dropped` column counts them before each frame, so
-they are reported as dropped, not missing (--max-dropped limits them).
+wrist); then that error split along the camera's optical axis and across it,
+the mean of |dz| (depth, mm) and of sqrt(dx^2 + dy^2) (across, mm), which
+shows whether it lies along the line of sight or in the image. Also how many
+frames were evaluated, missing, skipped or dropped, and, when
+TRACK_DIR/stats.csv exists, lost. A live run (a camera) drops the frames that
+arrived while the tracker was busy; stats.csv's `dropped` column counts them
+before each frame, so they are reported as dropped, not missing
+(--max-dropped limits them).
 
   evaluate.py out/track --truth build/sequences/seed_arm \\
       --max-mean all=0.6 --max-var wrist=0.01 --max-lost 0 --markdown out/track/table.md
 
 Inputs: TRACK_DIR/joints.csv and SEQUENCE_DIR/ground_truth/joints.csv
-(frame,joint,x,y,z,... in metres), optionally TRACK_DIR/stats.csv
-(frame,status,...; see csv_files.STATS).
+(frame,joint,x,y,z,... in metres, in camera coordinates: z along the optical
+axis), optionally TRACK_DIR/stats.csv (frame,status,...; see csv_files.STATS).
 
 Exit status: 0 when every check holds; 1 when a --max-* limit is exceeded
 or a ground-truth frame has no tracker row and stats.csv does not say it was
@@ -42,9 +45,11 @@ SEED = {"shoulder": (0.567, 0.003976), "elbow": (0.496, 0.002582), "wrist": (0.5
 # What each --max-* option limits: the JointError field and its unit.
 LIMITS = {"mean": ("mean_mm", "mm"), "variance": ("variance_cm2", "cm^2"), "max": ("max_mm", "mm")}
 
-CSV_HEADER = ("joint", "frames", "mean_mm", "variance_cm2", "max_mm", "rms_mm")
+# New columns go at the end: readers (tests/harness.py) index the older ones.
+CSV_HEADER = ("joint", "frames", "mean_mm", "variance_cm2", "max_mm", "rms_mm",
+              "depth_mm", "across_mm")
 TABLE_HEADER = ("joint", "mean (mm)", "variance (cm^2)", "max (mm)", "RMS (mm)",
-                "seed mean (mm)", "seed variance (cm^2)")
+                "seed mean (mm)", "seed variance (cm^2)", "depth (mm)", "across (mm)")
 MAX_FRAMES_LISTED = 5
 
 
@@ -59,6 +64,8 @@ class JointError(NamedTuple):
     variance_cm2: float  # population variance (divides by frames) of the error in cm
     max_mm: float
     rms_mm: float
+    depth_mm: float  # mean |dz|: along the optical axis (joints.csv is in camera coordinates)
+    across_mm: float  # mean sqrt(dx^2 + dy^2): in the image plane's directions
 
 
 class Evaluation(NamedTuple):
@@ -82,12 +89,15 @@ class Threshold(NamedTuple):
 
 def joint_error(joint: str, estimate: np.ndarray, truth: np.ndarray) -> JointError:
     """Statistics of |estimate - truth| over rows of (F, 3) positions in metres."""
-    error = np.linalg.norm(estimate - truth, axis=1)
+    offset = estimate - truth
+    error = np.linalg.norm(offset, axis=1)
     # ddof=0: the seed does not say which, and this one makes RMS^2 = mean^2 +
     # variance exactly and stays defined for a single frame.
     return JointError(joint, len(error), float(np.mean(error)) * 1e3,
                       float(np.var(error * 1e2)), float(np.max(error)) * 1e3,
-                      math.sqrt(float(np.mean(error * error))) * 1e3)
+                      math.sqrt(float(np.mean(error * error))) * 1e3,
+                      float(np.mean(np.abs(offset[:, 2]))) * 1e3,
+                      float(np.mean(np.linalg.norm(offset[:, :2], axis=1))) * 1e3)
 
 
 def _frame_list(frames) -> str:
@@ -173,7 +183,8 @@ def table_rows(evaluation: Evaluation) -> List[Tuple[str, ...]]:
         seed = SEED.get(e.joint)
         rows.append((e.joint, f"{e.mean_mm:.3f}", f"{e.variance_cm2:.6f}", f"{e.max_mm:.3f}",
                      f"{e.rms_mm:.3f}", f"{seed[0]:.3f}" if seed else "-",
-                     f"{seed[1]:.6f}" if seed else "-"))
+                     f"{seed[1]:.6f}" if seed else "-", f"{e.depth_mm:.3f}",
+                     f"{e.across_mm:.3f}"))
     return rows
 
 
@@ -284,7 +295,8 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(
         description="Compare a tracker's joints.csv with a sequence's ground truth: per joint "
                     "the mean (mm), variance (cm^2), maximum (mm) and RMS (mm) of the 3-D "
-                    "error, next to the seed paper's figures. Exit 0 ok, 1 a check failed, "
+                    "error, next to the seed paper's figures, and its mean along the optical "
+                    "axis (depth, mm) and across it (mm). Exit 0 ok, 1 a check failed, "
                     "2 bad input.",
         epilog="JOINT is a joint name or 'all'; each option may be repeated.")
     parser.add_argument("track", metavar="TRACK_DIR",
@@ -309,7 +321,8 @@ def main(argv=None) -> int:
                         help="fail when a live source dropped more than N of the ground "
                              "truth's frames (stats.csv's dropped column)")
     parser.add_argument("--csv", metavar="OUT.csv",
-                        help="write joint,frames,mean_mm,variance_cm2,max_mm,rms_mm")
+                        help="write joint,frames,mean_mm,variance_cm2,max_mm,rms_mm,depth_mm,"
+                             "across_mm")
     parser.add_argument("--markdown", metavar="OUT.md", help="write the table as Markdown")
     args = parser.parse_args(argv)
     thresholds = args.max_mean + args.max_var + args.max_max

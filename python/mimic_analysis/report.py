@@ -307,7 +307,8 @@ def write_sheet(path: str, data: plot.TrackData, evaluation, t: Timing,
     fig = Figure(figsize=SHEET_SIZE, layout="constrained")
     top, middle, bottom = fig.subfigures(3, 1, height_ratios=[2.9, 2.7, 13.4])
 
-    left, right = top.subfigures(1, 2, width_ratios=[1.25, 1.0])
+    # The error table is about 120 characters wide (depth and across at its end).
+    left, right = top.subfigures(1, 2, width_ratios=[1.4, 1.0])
     header = f"mimic tracking report: {plot._title(data)}"
     left.text(0.01, 0.97, header, fontsize=16, weight="bold", va="top")
     source = (f"track {data.track_dir}\ntruth {data.truth_dir}" if data.truth_dir
@@ -316,7 +317,7 @@ def write_sheet(path: str, data: plot.TrackData, evaluation, t: Timing,
               family="monospace")
     table = (evaluate.format_plain(evaluation) if evaluation is not None
              else "no ground truth (--truth): no error table")
-    left.text(0.01, 0.52, "3-D joint position error\n" + table, fontsize=9, va="top",
+    left.text(0.01, 0.52, "3-D joint position error\n" + table, fontsize=8, va="top",
               family="monospace")
     notes = status_notes(data)
     right.text(0.02, 0.80, "speed\n" + timing_text(t) +

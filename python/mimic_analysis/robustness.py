@@ -253,6 +253,9 @@ def main(argv=None) -> int:
     parser.add_argument("--markdown", help="also write the table to this file")
     parser.add_argument("--keep", action="store_true",
                         help="keep existing sequences of the same name (skip generating)")
+    parser.add_argument("--track-arg", action="append", default=[], metavar="ARG",
+                        help="pass ARG to every mimic-track run, repeatable: e.g. "
+                             "--track-arg=--solve --track-arg=decomposed")
     args = parser.parse_args(argv)
     scenarios = args.scenarios or sorted(
         glob.glob(os.path.join(SOURCE_DIR, "data", "scenarios", "real_*.yaml")))
@@ -274,7 +277,7 @@ def main(argv=None) -> int:
             frames = ["--frames", str(args.frames)] if args.frames else []
             if not (args.keep and os.path.isdir(sequence)):
                 _run([synth, path, "-o", sequence, "--quiet", *frames])
-            _run([track, sequence, "-o", tracked, "--quiet"])
+            _run([track, sequence, "-o", tracked, "--quiet", *args.track_arg])
             scores.append(score(name, tracked, sequence))
             print(f"robustness.py: {name}: {scores[-1].good_frames} of {scores[-1].frames} "
                   f"frames within {GOOD_MM:.0f} mm", file=sys.stderr)

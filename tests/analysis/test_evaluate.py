@@ -35,27 +35,30 @@ OFFSETS_MM = {
     "wrist": [(3, 4, 0), (0, 0, -2), (2, -3, 6), (-1, 4, 8)],  # 5 2 7 9
 }
 # Worked by hand from the magnitudes e (mm): mean, population variance of
-# e/10 (cm^2), max, sqrt(mean(e^2)).
+# e/10 (cm^2), max, sqrt(mean(e^2)); then from the offsets, mean |dz| (depth)
+# and mean sqrt(dx^2 + dy^2) (across).
 EXPECTED = {
-    "shoulder": (4, 1.0, 0.0, 1.0, 1.0),
-    "elbow": (4, 2.5, 0.0125, 4.0, math.sqrt(7.5)),  # variance: (.15^2+.05^2)*2/4
-    "wrist": (4, 5.75, 0.066875, 9.0, math.sqrt(39.75)),  # (.075^2+.375^2+.125^2+.325^2)/4
+    "shoulder": (4, 1.0, 0.0, 1.0, 1.0, 0.25, 0.75),  # depth 0 0 1 0, across 1 1 0 1
+    "elbow": (4, 2.5, 0.0125, 4.0, math.sqrt(7.5),  # variance: (.15^2+.05^2)*2/4
+              0.75, 1.75),  # depth 0 0 3 0, across 1 2 0 4
+    "wrist": (4, 5.75, 0.066875, 9.0, math.sqrt(39.75),  # (.075^2+.375^2+.125^2+.325^2)/4
+              4.0, (5 + math.sqrt(13) + math.sqrt(17)) / 4),  # depth 0 2 6 8, across 5 0 ...
 }
 # The same, in the printed precision, next to the seed's figures.
 EXPECTED_TABLE = """\
-joint     mean (mm)  variance (cm^2)  max (mm)  RMS (mm)  seed mean (mm)  seed variance (cm^2)
---------  ---------  ---------------  --------  --------  --------------  --------------------
-shoulder      1.000         0.000000     1.000     1.000           0.567              0.003976
-elbow         2.500         0.012500     4.000     2.739           0.496              0.002582
-wrist         5.750         0.066875     9.000     6.305           0.552              0.009226
+joint     mean (mm)  variance (cm^2)  max (mm)  RMS (mm)  seed mean (mm)  seed variance (cm^2)  depth (mm)  across (mm)
+--------  ---------  ---------------  --------  --------  --------------  --------------------  ----------  -----------
+shoulder      1.000         0.000000     1.000     1.000           0.567              0.003976       0.250        0.750
+elbow         2.500         0.012500     4.000     2.739           0.496              0.002582       0.750        1.750
+wrist         5.750         0.066875     9.000     6.305           0.552              0.009226       4.000        3.182
 frames: 4 evaluated of 4 in the ground truth, 0 missing, 0 skipped
 """
 EXPECTED_MARKDOWN = """\
-| joint | mean (mm) | variance (cm^2) | max (mm) | RMS (mm) | seed mean (mm) | seed variance (cm^2) |
-|---|---:|---:|---:|---:|---:|---:|
-| shoulder | 1.000 | 0.000000 | 1.000 | 1.000 | 0.567 | 0.003976 |
-| elbow | 2.500 | 0.012500 | 4.000 | 2.739 | 0.496 | 0.002582 |
-| wrist | 5.750 | 0.066875 | 9.000 | 6.305 | 0.552 | 0.009226 |
+| joint | mean (mm) | variance (cm^2) | max (mm) | RMS (mm) | seed mean (mm) | seed variance (cm^2) | depth (mm) | across (mm) |
+|---|---:|---:|---:|---:|---:|---:|---:|---:|
+| shoulder | 1.000 | 0.000000 | 1.000 | 1.000 | 0.567 | 0.003976 | 0.250 | 0.750 |
+| elbow | 2.500 | 0.012500 | 4.000 | 2.739 | 0.496 | 0.002582 | 0.750 | 1.750 |
+| wrist | 5.750 | 0.066875 | 9.000 | 6.305 | 0.552 | 0.009226 | 4.000 | 3.182 |
 
 frames: 4 evaluated of 4 in the ground truth, 0 missing, 0 skipped
 """
@@ -120,7 +123,7 @@ def assert_bad_input(args, path, *fragments):
 def read_figures(path):
     with open(path, encoding="utf-8") as stream:
         lines = stream.read().splitlines()
-    assert lines[0] == "joint,frames,mean_mm,variance_cm2,max_mm,rms_mm"
+    assert lines[0] == "joint,frames,mean_mm,variance_cm2,max_mm,rms_mm,depth_mm,across_mm"
     figures = {}
     for line in lines[1:]:
         joint, frames, *values = line.split(",")
@@ -166,7 +169,7 @@ class EvaluateTest:
         assert run_main(track, "--truth", truth, "--csv", out_csv)[0] == 0
         with open(out_csv, encoding="utf-8") as stream:
             lines = stream.read().splitlines()
-        assert lines[0] == "joint,frames,mean_mm,variance_cm2,max_mm,rms_mm"
+        assert lines[0] == "joint,frames,mean_mm,variance_cm2,max_mm,rms_mm,depth_mm,across_mm"
         assert [line.split(",")[:2] for line in lines[1:]] == \
             [["shoulder", "4"], ["elbow", "4"], ["wrist", "4"]]
         # Every digit, not the table's rounding: floats that round-trip.
@@ -181,7 +184,31 @@ class EvaluateTest:
         code, out, _ = run_main(track, "--truth", truth)
         assert code == 0
         assert ("\nhand          5.750         0.066875     9.000     6.305"
-                "               -                     -\n") in out
+                "               -                     -       4.000        3.182\n") in out
+
+    def test_depth_and_across(self, tmp_path):
+        # One joint off by 3 mm along the optical axis (z) and 4 mm across it
+        # (x): depth 3, across 4, 3-D 5; the others exact. Every frame the same.
+        offset = {"shoulder": (4, 0, 3), "elbow": (0, 0, 0), "wrist": (0, 0, 0)}
+        track_positions = {joint: [tuple(t + o * 1e-3 for t, o in zip(p, offset[joint]))
+                                   for p in TRUTH[joint]] for joint in JOINTS}
+        track, truth = fixture(tmp_path, track_text=joints_csv(track_positions))
+        out_csv = os.path.join(tmp_path, "out.csv")
+        out_md = os.path.join(tmp_path, "table.md")
+        code, out, err = run_main(track, "--truth", truth, "--csv", out_csv, "--markdown", out_md)
+        assert (code, err) == (0, "")
+        exact = (4, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+        assert_figures(read_figures(out_csv), {"shoulder": (4, 5.0, 0.0, 5.0, 5.0, 3.0, 4.0),
+                                               "elbow": exact, "wrist": exact})
+        # The last two columns of the table and the Markdown: depth, then across.
+        shoulder = out.splitlines()[2].split()
+        assert (shoulder[0], shoulder[1], shoulder[-2:]) == ("shoulder", "5.000",
+                                                             ["3.000", "4.000"])
+        with open(out_md, encoding="utf-8") as stream:
+            md = stream.read().splitlines()
+        assert md[0].endswith("| depth (mm) | across (mm) |")
+        assert md[2].startswith("| shoulder | 5.000 |")
+        assert md[2].endswith("| 3.000 | 4.000 |")
 
     def test_joint_order_of_the_tracker_does_not_matter(self, tmp_path):
         reordered = {joint: tracked()[joint] for joint in reversed(JOINTS)}

@@ -148,3 +148,23 @@ def test_the_uncertainty_table(run_dirs_with_sigma):
     head, rule, row = table.splitlines()
     assert head.count("|") == rule.count("|") == row.count("|")
     assert row == "| fixture | 23 | 75 % | 100 % | 100 % | 91 % | 2.00 | 0.00 |"
+
+
+def test_track_args_reach_every_tracker_run(run_dirs, tmp_path):
+    # Stand-ins for the two programs: mimic-synth writes the fixture's truth,
+    # mimic-track the fixture's track and the arguments it was given.
+    track, truth = run_dirs
+    bin_dir = tmp_path / "bin"
+    os.makedirs(bin_dir)
+    write_text(bin_dir / "mimic-synth", f'#!/bin/sh\nmkdir -p "$3" && cp -r {truth}/. "$3"\n')
+    write_text(bin_dir / "mimic-track",
+               f'#!/bin/sh\nmkdir -p "$3" && cp -r {track}/. "$3" && '
+               f'echo "$@" >> {tmp_path}/track_args\n')
+    for name in ("mimic-synth", "mimic-track"):
+        os.chmod(bin_dir / name, 0o755)
+    scenarios = [str(tmp_path / f"real_{n}.yaml") for n in ("a", "b")]
+    assert robustness.main([*scenarios, "--bin", str(bin_dir), "--work", str(tmp_path / "work"),
+                            "--track-arg=--solve", "--track-arg=decomposed"]) == 0
+    runs = (tmp_path / "track_args").read_text().splitlines()
+    assert len(runs) == 2
+    assert all(run.endswith("--quiet --solve decomposed") for run in runs)

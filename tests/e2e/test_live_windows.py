@@ -44,16 +44,20 @@ class HeldCamera:
                               timeout=30, env={**os.environ, "DISPLAY": self.display})
 
     def shifted_truth(self, folder):
-        """A copy of the ground truth as the held camera shows it: camera frame k
-        is sequence frame max(k - HOLD, 0)."""
+        """A copy of the ground truth as the held camera shows it once it plays:
+        camera frame k >= HOLD is sequence frame k - HOLD. Not the held frames:
+        a clicked run drops some of them while the operator clicks, and a mean
+        over them would weigh the still and the moving frames differently from
+        the file-started run's (0.46 mm at the wrist, measured, with the same
+        pose at every frame both tracked)."""
         rows = read_text(os.path.join(self.seq, "ground_truth", "joints.csv")).splitlines()
         by_frame = {}
         for row in rows[1:]:
             frame, rest = row.split(",", 1)
             by_frame.setdefault(int(frame), []).append(rest)
         lines = [rows[0]]
-        for k in range(HOLD + FRAMES):
-            lines += [f"{k},{rest}" for rest in by_frame[max(k - HOLD, 0)]]
+        for k in range(HOLD, HOLD + FRAMES):
+            lines += [f"{k},{rest}" for rest in by_frame[k - HOLD]]
         os.makedirs(os.path.join(folder, "ground_truth"))
         with open(os.path.join(folder, "ground_truth", "joints.csv"), "w",
                   encoding="utf-8") as out:
@@ -81,8 +85,16 @@ class HeldCamera:
                                 env={**os.environ, "DISPLAY": self.display})
 
     def held_means(self, out, truth):
-        """Per-joint mean errors (mm) of OUT against the held camera's ground truth."""
-        result, means = evaluate_means(self.evaluate_py, out, truth, "--max-lost", 0,
+        """Per-joint mean errors (mm) of OUT against the held camera's ground truth,
+        over the frames it plays (shifted_truth)."""
+        moving = out + "_playing"
+        os.makedirs(moving, exist_ok=True)
+        for name in ("joints.csv", "stats.csv"):
+            rows = read_text(os.path.join(out, name)).splitlines()
+            kept = [rows[0]] + [row for row in rows[1:] if int(row.split(",", 1)[0]) >= HOLD]
+            with open(os.path.join(moving, name), "w", encoding="utf-8") as stream:
+                stream.write("\n".join(kept) + "\n")
+        result, means = evaluate_means(self.evaluate_py, moving, truth, "--max-lost", 0,
                                        "--max-dropped", HOLD + FRAMES, timeout=TIMEOUT_S)
         if result.returncode != 0:
             raise AssertionError(f"evaluate.py failed{output(result)}")

@@ -68,6 +68,11 @@ target_compile_definitions(bench_tracker PRIVATE ${MIMIC_TEST_DEFINITIONS})
 add_test(NAME bench.tracker COMMAND bench_tracker --benchmark_min_time=0.002)
 # A lost frame SkipWithError()s, which does not change the exit code.
 set_tests_properties(bench.tracker PROPERTIES FAIL_REGULAR_EXPRESSION "ERROR OCCURRED")
+# The 8-link chain through the seed's lens over all its frames (about 25 iterations of 28 ms):
+# the joint solve holds it, the decomposed one loses it at frame 15.
+add_test(NAME bench.tracker.seed_lens
+  COMMAND bench_tracker --benchmark_filter=ChainSeedLens/links:8 --benchmark_min_time=0.8)
+set_tests_properties(bench.tracker.seed_lens PROPERTIES FAIL_REGULAR_EXPRESSION "ERROR OCCURRED")
 # mimic-track on a fake camera, for tests/e2e/test_live_cli.py.
 add_executable(fake_camera_track fake_camera_track.cc fake_v4l2_device.cc)
 target_link_libraries(fake_camera_track PRIVATE mimic::commands mimic_warnings opencv_imgproc opencv_imgcodecs)

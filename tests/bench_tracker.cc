@@ -45,10 +45,12 @@
 //       out in depth after one frame (even with only the root moving), which under that
 //       perspective is 0.2 to 1 px of misfit, 2.4 to 9 times the link's typical residual (at
 //       their true joints the links fit at 0.4 to 1.1 grey levels): 8 links are lost at frame
-//       15, 16 at frame 1 or 3, and the same with the joint solve, which refines only a chain
-//       the decomposed one holds. A long lens makes those depth errors all but invisible in the
-//       image (they remain, up to 12 mm), which is what tracking in the image needs; it is a
-//       scene where the weakness does not bite, not a cure for it.
+//       15, 16 at frame 1 or 3. The joint solve holds 8 (BM_ChainSeedLens) and 16 to frame 18.
+//       A long lens makes those depth errors all but invisible in the image (they remain, up
+//       to 12 mm), which is what tracking in the image needs; it is a scene where the weakness
+//       does not bite, and where both solves can be timed.
+//   BM_ChainSeedLens/links:N   the chains of N = 2, 4, 8 links through the seed's lens at 1 m,
+//       the joint solve (the default options).
 //   BM_ChainBudget/P  a 4-link chain of 240 x 100 px links (0.8 m away, the seed's lens) with at
 //       most P = 500, 1000, 2000 or 4000 observation points per link
 //       (ObservationOptions::max_points_per_link): time_per_1k_points is the frame's time per
@@ -73,6 +75,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "mimic/core/error.h"
@@ -421,8 +424,9 @@ struct ChainLayout {
 };
 
 // Rows of four links, right, down, left, down, right ...: 16 links fill 320 x 240 px. Through a
-// lens of four times the seed's focal length, 4 m away (see BM_ChainLinks).
-ChainLayout Meander(int links) {
+// lens of four times the seed's focal length, 4 m away (see BM_ChainLinks), or SEED_LENS: the
+// seed's own, 1 m away (the same image).
+ChainLayout Meander(int links, bool seed_lens = false) {
   ChainLayout layout;
   for (int i = 0; i < links; ++i) {
     const int row = i / 5;
@@ -435,8 +439,8 @@ ChainLayout Meander(int links) {
   layout.start_px = {160, 120};
   layout.link_px = 80;
   layout.radius_px = 20;
-  layout.depth = 4.0;
-  layout.focal_scale = 4;
+  layout.depth = seed_lens ? 1.0 : 4.0;
+  layout.focal_scale = seed_lens ? 1 : 4;
   layout.texture_blur = 1.5;
   return layout;
 }
@@ -573,10 +577,10 @@ class Chain {
   std::map<int, cv::Mat> frames_;
 };
 
-Chain& MeanderChain(int links) {
-  static std::map<int, std::unique_ptr<Chain>> chains;
-  std::unique_ptr<Chain>& chain = chains[links];
-  if (!chain) chain = std::make_unique<Chain>(Meander(links));
+Chain& MeanderChain(int links, bool seed_lens = false) {
+  static std::map<std::pair<int, bool>, std::unique_ptr<Chain>> chains;
+  std::unique_ptr<Chain>& chain = chains[{links, seed_lens}];
+  if (!chain) chain = std::make_unique<Chain>(Meander(links, seed_lens));
   return *chain;
 }
 
@@ -606,6 +610,18 @@ void BM_ChainLinks(benchmark::State& state) {
 BENCHMARK(BM_ChainLinks)
     ->ArgNames({"links", "joint"})
     ->ArgsProduct({{2, 4, 8, 16}, {0, 1}})
+    ->Unit(benchmark::kMillisecond);
+
+// The same chains through the seed's lens, 1 m away, with the joint solve: held over every
+// frame up to 8 links (the decomposed solve loses 8 links at frame 15).
+void BM_ChainSeedLens(benchmark::State& state) {
+  TrackChain(state, MeanderChain(int(state.range(0)), /*seed_lens=*/true), ChainOptions());
+}
+BENCHMARK(BM_ChainSeedLens)
+    ->ArgName("links")
+    ->Arg(2)
+    ->Arg(4)
+    ->Arg(8)
     ->Unit(benchmark::kMillisecond);
 
 void BM_ChainBudget(benchmark::State& state) {

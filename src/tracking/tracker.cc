@@ -335,14 +335,21 @@ Tracker::Chain Tracker::EstimateChain(const ImagePyramid& pyramid, const ModelPo
   }
   FrameEstimate check;
   Check(chain.summaries, chain.carried, &check);
-  // The joint solve refines a chain the decomposed one holds, all of it (a
-  // carried link has nothing to pull with). Fitting every link at once, it
-  // can make a wrong pose pass the checks that the decomposed one fails:
-  // from a lost chain, measured, it found 100 frames more than 50 mm off.
+  // The joint solve refines the decomposed chain, all of it (a carried link
+  // has nothing to pull with), when it holds or only fits too poorly: the
+  // decomposed order passes each joint's depth error down the chain, so that
+  // far links misfit (a chain of 8 links through seed_arm's lens was lost at
+  // frame 15 so, and is held now). Fitting every link at once can also make
+  // a wrong pose pass the checks: from a lost chain the joint estimate must
+  // fit as a recovery does (recover_ratio), and then it stands (measured on
+  // the robustness benchmark: 6 frames more than 50 mm off, 9 without the
+  // rescue; with the ordinary bar, 107).
   const bool whole = std::all_of(attempts.begin(), attempts.end(),
                                  [](const Attempt& a) { return a.summary.usable; });
+  const bool rescue =
+      check.status == TrackStatus::kLost && check.lost_reason == LostReason::kHighResidual;
   if (options_.chain_solve == ChainSolve::kJoint && links > 1 && whole &&
-      check.status != TrackStatus::kLost) {
+      (check.status != TrackStatus::kLost || rescue)) {
     const ScopedTimer timer(&e->ms_solve);
     if (SolveJointly(pyramid, illumination, &attempts)) {
       const ModelPose decomposed_pose = pose_;
@@ -356,7 +363,12 @@ Tracker::Chain Tracker::EstimateChain(const ImagePyramid& pyramid, const ModelPo
       }
       FrameEstimate joint;
       Check(chain.summaries, chain.carried, &joint);
-      if (joint.status != TrackStatus::kLost) {
+      bool fits = true;
+      for (size_t l = 0; rescue && l < links; ++l) {
+        fits = fits &&
+               chain.summaries[l].residual_rms <= ResidualLimit(int(l), options_.recover_ratio);
+      }
+      if (joint.status != TrackStatus::kLost && fits) {
         check = joint;
       } else {  // the decomposed estimate stands
         pose_ = decomposed_pose;

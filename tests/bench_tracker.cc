@@ -45,12 +45,12 @@
 //       out in depth after one frame (even with only the root moving), which under that
 //       perspective is 0.2 to 1 px of misfit, 2.4 to 9 times the link's typical residual (at
 //       their true joints the links fit at 0.4 to 1.1 grey levels): 8 links are lost at frame
-//       15, 16 at frame 1 or 3. The joint solve holds 8 (BM_ChainSeedLens) and 16 to frame 18.
+//       15, 16 at frame 1 or 3. The joint solve holds 8 (BM_ChainSeedLens).
 //       A long lens makes those depth errors all but invisible in the image (they remain, up
 //       to 12 mm), which is what tracking in the image needs; it is a scene where the weakness
 //       does not bite, and where both solves can be timed.
 //   BM_ChainSeedLens/links:N   the chains of N = 2, 4, 8 links through the seed's lens at 1 m,
-//       the joint solve (the default options).
+//       the joint solve.
 //   BM_ChainBudget/P  a 4-link chain of 240 x 100 px links (0.8 m away, the seed's lens) with at
 //       most P = 500, 1000, 2000 or 4000 observation points per link
 //       (ObservationOptions::max_points_per_link): time_per_1k_points is the frame's time per
@@ -615,7 +615,9 @@ BENCHMARK(BM_ChainLinks)
 // The same chains through the seed's lens, 1 m away, with the joint solve: held over every
 // frame up to 8 links (the decomposed solve loses 8 links at frame 15).
 void BM_ChainSeedLens(benchmark::State& state) {
-  TrackChain(state, MeanderChain(int(state.range(0)), /*seed_lens=*/true), ChainOptions());
+  TrackerOptions options = ChainOptions();
+  options.chain_solve = ChainSolve::kJoint;
+  TrackChain(state, MeanderChain(int(state.range(0)), /*seed_lens=*/true), options);
 }
 BENCHMARK(BM_ChainSeedLens)
     ->ArgName("links")

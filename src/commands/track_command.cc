@@ -145,12 +145,13 @@ int RunTrackCommand(int argc, char** argv, const CameraHooks& given_hooks) {
                  "Gaussian likelihood)")
       ->type_name("K")
       ->check(commands::NumberIn(0, 1e6));
-  std::string chain_solve = "joint";
+  std::string chain_solve = "decomposed";
   app.add_option("--solve", chain_solve,
-                 "how each frame's chain is solved: joint (the default: the seed's order, then "
-                 "all links as one problem, each joint on its parent) or decomposed (the seed's "
-                 "order alone: root first, each child on its parent's estimate)")
-      ->type_name("joint|decomposed")
+                 "how each frame's chain is solved: decomposed (the default: the seed's order, "
+                 "root first, each child on its parent's estimate) or joint (then all links as "
+                 "one problem, each joint on its parent: more accurate in depth, more missed "
+                 "losses on real motion)")
+      ->type_name("decomposed|joint")
       ->check(CLI::IsMember({"decomposed", "joint"}));
   app.add_option("--exposure", o.exposure,
                  "the camera's exposure, a fraction of the frame interval (0.5: a 180-degree "

@@ -326,15 +326,16 @@ struct LightPrior {
     return 1 / (options.light_prior_sigma * options.light_prior_sigma) +
            1 / (options.light_change_sigma * options.light_change_sigma);
   }
-  // Its three residuals sqrt(information) (light - mean).
+  // Its three residuals sqrt(information) (light - mean), each with one
+  // non-zero derivative, at AT + i: what NormalEquations::Add would sum.
   template <int Max>
   void AddTo(const Eigen::Vector3d& light, int at, NormalEquationsOf<Max>* equations) const {
     const double sqrt_information = std::sqrt(information);
     for (int i = 0; i < 3; ++i) {
-      double row[kMaxSolveParameters] = {};
-      row[at + i] = sqrt_information;
       const double r = sqrt_information * (light[i] - mean[i]);
-      equations->Add(r, row, r * r, 1);
+      equations->cost += 0.5 * r * r;
+      equations->jtr[at + i] += sqrt_information * r;
+      equations->jtj(at + i, at + i) += sqrt_information * sqrt_information;
     }
   }
   double information;
@@ -417,7 +418,6 @@ class ChainParameters {
   // The global index of link L's local parameter K; -1 for a child's
   // translation (its joint's displacement).
   int Global(size_t l, int k) const { return global_[l][size_t(k)]; }
-  const ParameterLayout& layout(size_t l) const { return layouts_[l]; }
 
   // A link's joint displacement at X and its derivative by the parameters
   // it depends on (its ancestors' rotations and the root's translation).
@@ -561,10 +561,10 @@ int SolveChain(const std::vector<ChainLink>& chain, const std::vector<LinkResidu
       options.bounded = true;
     }
   }
-  // A chain starts where each link's own bounded solve ended. On a bounded
-  // problem Ceres (and so the small solve) runs a projected line search on
-  // every step, which on chains took 5 to 8 evaluations a step (83 for 10
-  // steps on 8 links, measured); there the bounds are applied to the result.
+  // A chain starts where each link's own bounded solve ended, inside the
+  // bounds. On a bounded problem Ceres (and so the small solve) runs a
+  // projected line search, evaluations beyond the step's, on every step; a
+  // chain's bounds are applied to its result instead.
   const bool clamp_after = chain.size() > 1;
   if (clamp_after) options.bounded = false;
   options.max_iterations = max_iterations;

@@ -339,11 +339,11 @@ Tracker::Chain Tracker::EstimateChain(const ImagePyramid& pyramid, const ModelPo
   // has nothing to pull with), when it holds or only fits too poorly: the
   // decomposed order passes each joint's depth error down the chain, so that
   // far links misfit (a chain of 8 links through seed_arm's lens was lost at
-  // frame 15 so, and is held now). Fitting every link at once can also make
-  // a wrong pose pass the checks: from a lost chain the joint estimate must
-  // fit as a recovery does (recover_ratio), and then it stands (measured on
-  // the robustness benchmark: 6 frames more than 50 mm off, 9 without the
-  // rescue; with the ordinary bar, 107).
+  // frame 15 so, and is held now). From a lost chain the joint estimate must
+  // fit as a recovery does (recover_ratio). Fitting every link at once, a
+  // wrong pose can pass the checks all the same: on the robustness
+  // benchmark's whole-body clips the joint solve misses far more losses
+  // than the decomposed one, with this rescue or without (README).
   const bool whole = std::all_of(attempts.begin(), attempts.end(),
                                  [](const Attempt& a) { return a.summary.usable; });
   const bool rescue =
@@ -626,8 +626,7 @@ Tracker::Attempt Tracker::Estimate(int link, const ImagePyramid& pyramid,
                                    bool quick, FrameEstimate* e, const Attempt* from) const {
   EstimatorOptions estimator = options_.estimator;
   // The joint solve re-weights the whole chain after this one (measured on
-  // seed_arm: re-weighting here as well changed no error by 0.001 mm and
-  // took 0.7 ms a frame; not re-weighting there lost real_boxing_calm).
+  // seed_arm: re-weighting here as well changed no error by 0.001 mm).
   if (options_.chain_solve == ChainSolve::kJoint) estimator.reweightings = 0;
   if (quick) {  // a search: few iterations, no re-weighting, a sample of the points
     estimator.reweightings = 0;

@@ -2,7 +2,7 @@
 // the image pyramid, predict every link's pose, decide which observation
 // points are visible, then estimate the root's six motion parameters and,
 // for each child in tree order, its translation from the spherical joint on
-// the moved parent and its three rotation angles (then, by default, the
+// the moved parent and its three rotation angles (then, as an option, the
 // whole chain as one problem: ChainSolve); move everything, carrying
 // each estimate's covariance to the next frame; check the result and record
 // it.
@@ -85,9 +85,10 @@ struct TrackerOptions {
   bool relocalise = true;
   KeypointMapOptions keypoints;
   int keyframe_interval = 30;
-  // How a frame's chain is solved (ChainSolve). Joint: measured better on
-  // every benchmark (README, The joint solve).
-  ChainSolve chain_solve = ChainSolve::kJoint;
+  // How a frame's chain is solved (ChainSolve). Decomposed: the joint solve
+  // is more accurate on the synthetic benchmarks but misses far more losses
+  // on the real-motion one (README, The joint solve).
+  ChainSolve chain_solve = ChainSolve::kDecomposed;
   // False, with the offending option named in *WHY ("pyramid_levels must be
   // in [1, 6], got 0"; those of `points` and `estimator` as "points.NAME",
   // "estimator.NAME"), when a value is out of range.
